@@ -8,9 +8,10 @@ Figures
    them) and of ``ensemble.fused_run`` (the same kernels in one compiled loop);
    baseline: the pre-optimisation pure-numpy RK4 period of the same model
    (bench/reference_numpy.py), step only, against the compiled step only;
-2. ensemble throughput (Monte Carlo of 64 parameter sets, ``ensemble.run_ensemble``):
-   5 s each, simulated seconds per wall second in one process and on all cores (wall time
-   includes building every run and, on all cores, starting the worker pool);
+2. ensemble throughput (Monte Carlo of 64 parameter sets, ``ensemble.run_ensemble``,
+   batched 16 runs at a time): 10 s each, simulated seconds per wall second in one process
+   and on all cores (wall time includes building every run and, on all cores, starting the
+   worker pool); baseline the same runs one at a time through ``fused_run``;
 3. critical-speed sweep: eigen-solves per second (``stability.least_damping_ratio`` over
    200 speeds, fresh model: assembly of A(V) + eigenvalues + damping ratios), baseline the
    bare ``numpy.linalg.eigvals`` of the same, pre-assembled matrices (the LAPACK floor);
@@ -103,20 +104,34 @@ def step_rtf(n_steps: int, repeats: int) -> dict[str, float]:
 
 
 def ensemble_throughput(n_runs: int, seconds: float, repeats: int) -> dict[str, float]:
-    from rig_studies.ensemble import monte_carlo_sets, run_ensemble
+    """Simulated seconds per wall second of a Monte Carlo batch (``run_ensemble``): in one
+    process and on all cores, end to end (building the runs and, on all cores, starting the
+    pool included); baseline the same runs one at a time (``fused_run``) in one process."""
+    from rig_studies.direct import DirectLoop, loop_parameters
+    from rig_studies.ensemble import fused_run, monte_carlo_sets, parsed_once, run_ensemble
 
     sets = monte_carlo_sets(n_runs, seed=1)
     n_steps = round(seconds / 1e-3)
     cores = os.cpu_count() or 1
+    run_ensemble(sets[:4], 2, workers=1)  # load the compiled loops in this process
 
     def rate(workers: int) -> float:
         t0 = time.perf_counter()
         run_ensemble(sets, n_steps, workers=workers, record_every=10)
         return n_runs * seconds / (time.perf_counter() - t0)
 
+    def one_at_a_time() -> float:
+        t0 = time.perf_counter()
+        with parsed_once():
+            loops = [DirectLoop(loop_parameters(None, s)) for s in sets]
+        for loop in loops:
+            fused_run(loop, n_steps, record_every=10)
+        return n_runs * seconds / (time.perf_counter() - t0)
+
     return {
         "ensemble_1proc": _median(lambda: rate(1), repeats),
         "ensemble_all": _median(lambda: rate(cores), repeats),
+        "ensemble_unbatched": _median(one_at_a_time, 1),
         "cores": cores,
         "ensemble_runs": n_runs,
         "ensemble_seconds": seconds,
@@ -198,7 +213,7 @@ def measure(quick: bool = False) -> dict[str, float]:
     res.update(jit_cost())
     res.update(direct_rtf(1000 if quick else 3000, reps))
     res.update(step_rtf(1000 if quick else 3000, reps))
-    res.update(ensemble_throughput(16 if quick else 64, 0.5 if quick else 5.0, 1 if quick else 3))
+    res.update(ensemble_throughput(16 if quick else 64, 0.5 if quick else 10.0, 1 if quick else 3))
     res.update(eigen_rate(200, reps))
     res.update(damper_cost(2000 if quick else 5000, reps))
     res["load_average"] = os.getloadavg()[0]
@@ -220,8 +235,9 @@ def rows(r: dict[str, float]) -> list[tuple[str, str, str]]:
         ("simulator step only, real-time factor (compiled RK4)", f"{r['step_rtf']:.1f}x",
          f"{r['numpy_step_rtf']:.1f}x old numpy RK4 step"),
         (f"ensemble {int(r['ensemble_runs'])} runs x {r['ensemble_seconds']:g} s, "
-         f"all {c} cores [sim-s/wall-s]", f"{r['ensemble_all']:.0f}",
-         f"{r['ensemble_1proc']:.0f} in one process"),
+         f"all {c} cores [sim-s/wall-s]", f"{r['ensemble_all']:.0f}", "target 1000"),
+        ("same, in one process (batches of 16 runs)", f"{r['ensemble_1proc']:.0f}",
+         f"{r['ensemble_unbatched']:.0f} one run at a time"),
         ("critical-speed sweep, eigen-solves per second", f"{r['eig_per_s']:.0f}",
          f"{r['bare_eig_per_s']:.0f} bare numpy eigvals"),
         ("damper control period, 4 dampers + driver + controller [us]",

@@ -475,6 +475,13 @@ class RigSimulator:
         self.time_s = self.step_index * self.control_period_s
         self.distance_m += self._speed * self.control_period_s
 
+    def operator_matrices(self) -> tuple[np.ndarray, ...]:
+        """The matrices of one RK4 period and its sensors at the current speed, in the
+        order of ``rig_sim.kernels.OP_*``, for batching runs (:func:`kernels.batch_operators`)."""
+        m = self._mats
+        return (m["Aa"], m["Wz"], m["Eq"], m["Uz"], self._DT_neg, m["Bg"], m["Sacc"], self._Sg,
+                self._Dqv)  # fmt: skip
+
     def _derivative_now(self) -> np.ndarray:
         """x' at the current state and time with the force currently held."""
         mats = self._mats

@@ -34,8 +34,10 @@ from numba import njit
 
 from damper_ctrl import kernels as dk
 from rig_sim import kernels as rk
+from rig_sim.kernels import rk4_period_runs, sensor_values_runs
 from rig_studies.direct import DirectLoop, loop_parameters
 
+BATCH_RUNS = 16  # runs per batch: enough SIMD lanes to amortise the loops, all in cache
 _STRATEGY_CODES = {"passive_off": 0, "passive_on": 1, "constant": 2}  # feedback laws: 3
 
 SIGNALS = (
@@ -49,98 +51,166 @@ SIGNALS = (
 
 
 @njit(cache=True, error_model="numpy")
-def _loop(
-    n_steps, every, rig, sim_f, sim_i, U_all, ctrl_f, ctrl_i, tables, dmp_f, dmp_i, dmp_state,
-    rec_pos, rec_vel, rec_acc, rec_force, rec_cur,
-):  # fmt: skip
-    """The direct-mode hardware loop over n_steps (see module docstring). Returns the number
-    of steps completed (< n_steps: the state became non-finite in the step after)."""
-    (xa, xta, force, DTn, g_hold, Eq, Uz, bias, Bg, Sacc, Sg, Dqv, Z, work, w, u_now0) = rig
-    (ap, ai, av, zp, zi, zv) = sim_i
-    nw, N, n, S, nonlinear = sim_f[0], sim_f[1], sim_f[2], sim_f[3], sim_f[4]
-    h = sim_f[5]
-    Mb, Mc, s1, s2, coil, cmd_buf = ctrl_f
-    (strategy, on_off, cap, model, m) = ctrl_i
-    (b0, b1, b2, a1, a2, alpha, c_sky, c_g, imax_ctrl, i_fixed, imax_drv, gain, max_step) = (
-        tables[0]
-    )  # fmt: skip
-    (inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj) = tables[1]
-    cp, alpha_c, a1_c, a2_c, eh = dmp_f
-    imax_dmp = dmp_i
-    z, y, u, x_prev, v_prev, first = dmp_state
-    nd = force.size
+def _damper_side(dmp, law, acc, stroke, rate, force, accel, vel, demand):
+    """Controller -> driver -> dampers of every run of a batch for one period, in the
+    stations' order: sensor map, velocity estimator, law (ControllerStation ->
+    SemiActiveController), the driver's accept (clip to [0, I_max]) and coil period, then
+    the MR dampers' period.
+
+    Run r owns rows r of the (R, ·) arrays. The runs of a batch share the estimator,
+    driver and damper parameters (:func:`_batch_key`), so those kernels run once over all
+    runs' dampers: element by element, what they compute for each damper alone. The law
+    has per-run gains and runs per run.
+    """
+    Mb, Mc, s1, s2, coil, cmd, z, y, u, x_prev, v_prev, first = dmp[0]
+    b0, b1, b2, a1, a2, gain, max_step, imax_drv, imax_dmp = dmp[1]
+    (inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj) = dmp[2]
+    cp, alpha_c, a1_c, a2_c, eh = dmp[3]
+    m, model = dmp[4]
+    strategy, on_off, cap, gains = law
+    R, nd = force.shape
     nb = Mb.shape[1]
-    n_acc = Sacc.shape[0]
-    acc = np.empty(n_acc)
-    sr = np.empty(2 * nd)
-    accel = np.empty(2 * nd)
-    vel = np.empty(2 * nd)
-    demand = np.empty(nd)
-    stroke = np.empty(nd)
-    rate = np.empty(nd)
-    exc = U_all.shape[0] > 1
-    u_now = u_now0
-    rk.sensor_values(
-        xa, g_hold, u_now, Eq, Uz, bias, zp, zi, zv, nw, N, n, nonlinear, Sacc, Sg, Dqv, Z, acc,
-        sr,
-    )  # fmt: skip
-    r = 0
-    for k in range(n_steps):
-        for i in range(nd):
-            stroke[i] = sr[i]
-            rate[i] = sr[nd + i]
-        if k % every == 0:
-            for i in range(n):
-                rec_pos[r, i] = xa[i]
-                rec_vel[r, i] = xa[n + i]
-            for i in range(n_acc):
-                rec_acc[r, i] = acc[i]
-            for i in range(nd):
-                rec_force[r, i] = force[i]
-                rec_cur[r, i] = coil[i]
-            r += 1
-        # controller: sensor map, estimator, law (ControllerStation -> SemiActiveController)
-        dk.sensor_map(acc[:nb], acc[nb:], Mb, Mc, accel)
-        dk.biquad(accel, s1, s2, b0, b1, b2, a1, a2, vel)
-        if strategy == 3:
+    for r in range(R):
+        dk.sensor_map(acc[r, :nb], acc[r, nb:], Mb, Mc, accel[r])
+    dk.biquad(accel.ravel(), s1.ravel(), s2.ravel(), b0, b1, b2, a1, a2, vel.ravel())
+    for r in range(R):
+        alpha, c_sky, c_g, imax_ctrl, i_fixed = gains[r]
+        if strategy[r] == 3:
             dk.hybrid_current(
-                vel[:nd], vel[nd:], rate, alpha, c_sky, c_g, on_off, imax_ctrl, cap, imax_ctrl,
-                inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj, demand, cmd_buf,
+                vel[r, :nd], vel[r, nd:], rate[r], alpha, c_sky, c_g, on_off[r], imax_ctrl,
+                cap[r], imax_ctrl, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj,
+                demand[r], cmd[r],
             )  # fmt: skip
         else:
             for i in range(nd):
-                cmd_buf[i] = i_fixed
-        # driver: accept (clip to [0, I_max]), then one period of the coil
-        for i in range(nd):
-            cmd_buf[i] = min(max(cmd_buf[i], 0.0), imax_drv)
-        dk.driver_period(coil, cmd_buf, gain, max_step, imax_drv)
-        # dampers (the first call starts the interpolation at the present kinematics)
-        if first[0]:
+                cmd[r, i] = i_fixed
+    flat_cmd = cmd.ravel()
+    for i in range(flat_cmd.size):
+        flat_cmd[i] = min(max(flat_cmd[i], 0.0), imax_drv)
+    dk.driver_period(coil.ravel(), flat_cmd, gain, max_step, imax_drv)
+    if first[0]:  # the first call starts the interpolation at the present kinematics
+        x_prev[:] = stroke
+        v_prev[:] = rate
+        first[0] = False
+    if model == 0:
+        dk.large_scale_period(z.ravel(), x_prev.ravel(), v_prev.ravel(), stroke.ravel(),
+                              rate.ravel(), coil.ravel(), imax_dmp, m, cp, alpha_c, a1_c, a2_c,
+                              force.ravel())  # fmt: skip
+    else:
+        dk.spencer_period(z.ravel(), y.ravel(), u.ravel(), x_prev.ravel(), v_prev.ravel(),
+                          stroke.ravel(), rate.ravel(), coil.ravel(), imax_dmp, m, cp, eh,
+                          force.ravel())  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _record(rec, row, r, xa, n, acc, force, coil):
+    """Row ``row`` of run r's recording: the state, sensors, held force and coil currents
+    at the start of the step (as :class:`rig_studies.direct.Recording`)."""
+    rec_pos, rec_vel, rec_acc, rec_force, rec_cur = rec
+    for i in range(n):
+        rec_pos[r, row, i] = xa[i]
+        rec_vel[r, row, i] = xa[n + i]
+    for i in range(acc.size):
+        rec_acc[r, row, i] = acc[i]
+    for i in range(force.size):
+        rec_force[r, row, i] = force[i]
+        rec_cur[r, row, i] = coil[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _loop(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
+    """Steps k0 .. k0 + n_steps - 1 of a batch of R >= 2 runs: the damper side of all runs,
+    one batched RK4 period and the sensors of all runs (see module docstring).
+
+    ``rig`` = (xa, force, g_hold, u_now, acc, sr, ops, bias, rk_scratch, sens_scratch, ss,
+    (nw, N, n, S), h, w, nonlinear), run axis last; ``U_chunk`` (n_steps or 1, K, 3nw, R).
+    ``status`` = [steps done, run that became non-finite or -1].
+    """
+    (xa, force, g_hold, u_now, acc, sr, ops, bias, rk_scratch, sens_scratch, ss) = rig[:11]
+    nw, N, n, S = rig[11]
+    h, w, nonlinear = rig[12], rig[13], rig[14]
+    R = xa.shape[1]
+    nd = force.shape[0]
+    n_acc = acc.shape[0]
+    coil = dmp[0][4]
+    acc_r = np.empty((R, n_acc))
+    stroke, rate, force_r = np.empty((R, nd)), np.empty((R, nd)), np.empty((R, nd))
+    accel, vel, demand = np.empty((R, 2 * nd)), np.empty((R, 2 * nd)), np.empty((R, nd))
+    xa_r = np.empty(2 * n)
+    exc = U_chunk.shape[0] > 1
+    sensor_values_runs(xa, g_hold, u_now, ops, bias, nw, N, nonlinear, sens_scratch, acc, sr)
+    for k in range(n_steps):
+        kk = k0 + k
+        for r in range(R):
             for i in range(nd):
-                x_prev[i] = stroke[i]
-                v_prev[i] = rate[i]
-            first[0] = False
-        if model == 0:
-            dk.large_scale_period(
-                z, x_prev, v_prev, stroke, rate, coil, imax_dmp, m, cp, alpha_c, a1_c, a2_c, force
-            )
-        else:
-            dk.spencer_period(z, y, u, x_prev, v_prev, stroke, rate, coil, imax_dmp, m, cp, eh,
-                              force)  # fmt: skip
-        # rig: one control period with these forces, then its sensors
-        U = U_all[k] if exc else U_all[0]
-        ss = rk.rk4_period(
-            xa, xta, force, DTn, g_hold, U, Eq, Uz, bias, Bg, ap, ai, av, zp, zi, zv, nw, N, S,
-            h, w, nonlinear, work,
-        )  # fmt: skip
+                stroke[r, i] = sr[i, r]
+                rate[r, i] = sr[nd + i, r]
+                force_r[r, i] = force[i, r]
+            for i in range(n_acc):
+                acc_r[r, i] = acc[i, r]
+        if kk % every == 0:
+            for r in range(R):
+                for i in range(2 * n):
+                    xa_r[i] = xa[i, r]
+                _record(rec, kk // every, r, xa_r, n, acc_r[r], force_r[r], coil[r])
+        _damper_side(dmp, law, acc_r, stroke, rate, force_r, accel, vel, demand)
+        for r in range(R):
+            for i in range(nd):
+                force[i, r] = force_r[r, i]
+        U = U_chunk[k] if exc else U_chunk[0]
+        rk4_period_runs(xa, force, U, ops, bias, rk_scratch, nw, N, S, h, w, nonlinear, ss)
+        for r in range(R):
+            if not math.isfinite(ss[r]):
+                status[0] = kk
+                status[1] = r
+                return
+        last = U[U.shape[0] - 1]
+        for i in range(u_now.shape[0]):
+            for r in range(R):
+                u_now[i, r] = last[i, r]
+        sensor_values_runs(xa, g_hold, u_now, ops, bias, nw, N, nonlinear, sens_scratch, acc, sr)
+    status[0] = k0 + n_steps
+
+
+@njit(cache=True, error_model="numpy")
+def _loop_one(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
+    """:func:`_loop` for a single run, with the simulator's own (scalar) kernels: the
+    batched kernels pay per-lane overhead that only a batch amortises."""
+    (xa, xta, force, DTn, g_hold, Eq, Uz, bias, Bg, Sacc, Sg, Dqv, Z, work, w, u_now) = rig[0]
+    (ap, ai, av, zp, zi, zv) = rig[1]
+    nw, N, n, S = rig[2]
+    h, nonlinear = rig[3], rig[4]
+    nd = force.size
+    coil = dmp[0][4]
+    acc = np.empty((1, Sacc.shape[0]))
+    sr = np.empty(2 * nd)
+    stroke, rate = np.empty((1, nd)), np.empty((1, nd))
+    accel, vel, demand = np.empty((1, 2 * nd)), np.empty((1, 2 * nd)), np.empty((1, nd))
+    force2 = force.reshape((1, nd))
+    exc = U_chunk.shape[0] > 1
+    # the sensors of the step about to be taken (the state between calls is in the arrays)
+    rk.sensor_values(xa, g_hold, u_now, Eq, Uz, bias, zp, zi, zv, nw, N, n, nonlinear, Sacc,
+                     Sg, Dqv, Z, acc[0], sr)  # fmt: skip
+    for k in range(n_steps):
+        kk = k0 + k
+        for i in range(nd):
+            stroke[0, i] = sr[i]
+            rate[0, i] = sr[nd + i]
+        if kk % every == 0:
+            _record(rec, kk // every, 0, xa, n, acc[0], force, coil[0])
+        _damper_side(dmp, law, acc, stroke, rate, force2, accel, vel, demand)
+        U = U_chunk[k, :, :, 0] if exc else U_chunk[0, :, :, 0]
+        ss = rk.rk4_period(xa, xta, force, DTn, g_hold, U, Eq, Uz, bias, Bg, ap, ai, av, zp,
+                           zi, zv, nw, N, S, h, w, nonlinear, work)  # fmt: skip
         if not math.isfinite(ss):
-            return k
-        u_now = U[U.shape[0] - 1]
-        rk.sensor_values(
-            xa, g_hold, u_now, Eq, Uz, bias, zp, zi, zv, nw, N, n, nonlinear, Sacc, Sg, Dqv, Z,
-            acc, sr,
-        )  # fmt: skip
-    return n_steps
+            status[0] = kk
+            status[1] = 0
+            return
+        for i in range(u_now.size):
+            u_now[i] = U[U.shape[0] - 1, i]
+        rk.sensor_values(xa, g_hold, u_now, Eq, Uz, bias, zp, zi, zv, nw, N, n, nonlinear,
+                         Sacc, Sg, Dqv, Z, acc[0], sr)  # fmt: skip
+    status[0] = k0 + n_steps
 
 
 @dataclass
@@ -159,110 +229,259 @@ class RunResult:
     summary: dict[str, float] = field(default_factory=dict)
 
 
-def fused_run(loop: DirectLoop, n_steps: int, record_every: int = 1) -> RunResult:
-    """Advance a freshly built :class:`DirectLoop` by ``n_steps`` in one compiled loop.
-
-    Same numbers as ``loop.run(n_steps)`` (bit for bit); the simulator's state, step index,
-    time and distance, the controller's estimator, the driver's coil currents and the
-    dampers' internal states are left as that run would leave them.
-    """
-    if n_steps < 0 or record_every < 1:
-        raise ValueError(f"n_steps={n_steps!r} must be >= 0, record_every={record_every!r} >= 1")
+def _check_fresh(loop: DirectLoop) -> None:
     sim = loop.rig.simulator
     if sim.integrator != "rk4":
         raise ValueError("fused_run supports the rk4 integrator (the default) only")
     if not loop.rig.lockstep or not loop.driver.lockstep:
         raise ValueError("fused_run runs lock-step direct mode only")
-    ctrl = loop.controller.controller
-    drv = loop.driver.driver
-    bank = loop.driver.dampers
-    if sim.step_index != 0 or drv._last_command_time is not None:
+    if sim.step_index != 0 or loop.driver.driver._last_command_time is not None:
         raise ValueError("fused_run needs a freshly built DirectLoop")
-    mats = sim._mats
-    S = int(mats["substeps"])
-    h = float(mats["h"])
-    if sim._exc_active:
-        tau = np.arange(2 * S + 1) * (0.5 * h)
-        dist = np.empty(n_steps)
-        d = sim.distance_m
-        for k in range(n_steps):  # the simulator's own accumulation, step by step
-            dist[k] = d
-            d += sim.speed_mps * sim.control_period_s
-        U_all = np.ascontiguousarray(sim.excitation_inputs(dist, tau))
-    else:
-        U_all = sim._u_zero[None, :, :]
-    ap, ai, av = mats["Aa_csr"]
-    zp, zi, zv = mats["Wz_csr"]
-    rig = (
-        sim._xa, sim._xta, sim._force, sim._DT_neg, sim._g_hold, mats["Eq"], mats["Uz"],
-        mats["bias"], mats["Bg"], mats["Sacc"], sim._Sg, sim._Dqv, sim._Z, sim._work_for(S),
-        mats["rk4_weights"], np.ascontiguousarray(sim._u_now),
-    )  # fmt: skip
-    sim_f = (sim._nw, sim._N, sim._n, S, sim.nonlinear_contact, h)
-    sim_i = (ap, ai, av, zp, zi, zv)
+
+
+def _shared_damper_side(loop: DirectLoop) -> tuple:
+    """The damper-side parameters a batch shares: sensor map, estimator filter, driver,
+    force-to-current tables and MR damper model (see :func:`_damper_side`)."""
+    ctrl, drv, bank = loop.controller.controller, loop.driver.driver, loop.driver.dampers
     est = ctrl.estimator
-    coil = drv.current_a.copy()
-    ctrl_f = (
-        ctrl.layout.bogie_matrix, ctrl.layout.carbody_matrix, est._s1, est._s2, coil,
-        np.zeros(ctrl.n_dampers),
-    )  # fmt: skip
-    strategy = _STRATEGY_CODES.get(ctrl.strategy, 3)
-    i_fixed = {0: 0.0, 1: ctrl.passive_on_current_a, 2: ctrl.constant_current_a}.get(strategy, 0.0)
-    ctrl_i = (strategy, ctrl.variant == "on_off", ctrl._cap_current, int(bank._spencer),
-              bank.substeps)  # fmt: skip
-    scalars = (
-        est._b0, est._b1, est._b2, est._a1, est._a2, ctrl.effective_alpha(),
-        ctrl.skyhook_damping_ns_per_m, ctrl.groundhook_damping_ns_per_m, ctrl.max_current_a,
-        float(i_fixed), drv.max_current_a, drv._gain, drv._max_step,
-    )  # fmt: skip
-    tables = (tuple(float(v) for v in scalars), ctrl._tables)
+    inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj = ctrl._tables
     if bank._spencer:
         dmp_f = (bank._cp, np.zeros(1), np.zeros(1), np.zeros(1), bank._eh_flat)
     else:
         dmp_f = (bank._cp, bank._alpha_c, bank._a1_c, bank._a2_c, np.zeros(1))
-    first = np.array([bank._x_prev is None])
-    nd = len(sim.damper_names)
-    x_prev = np.zeros(nd) if bank._x_prev is None else bank._x_prev
-    v_prev = bank._v_prev.copy()
-    z, y, u = bank.z.copy(), bank.y.copy(), bank.u.copy()
-    dmp_state = (z, y, u, x_prev, v_prev, first)
+    return (
+        (ctrl.layout.bogie_matrix, ctrl.layout.carbody_matrix),
+        tuple(float(v) for v in (est._b0, est._b1, est._b2, est._a1, est._a2, drv._gain,
+                                 drv._max_step, drv.max_current_a, bank._imax)),
+        (float(inv_dv), int(nv), f_lo, d_lo, span, d_span, int(nf), inv, dj),
+        dmp_f,
+        (int(bank.substeps), int(bank._spencer)),
+    )  # fmt: skip
+
+
+def _fingerprint(value) -> tuple | bytes | float | int:
+    if isinstance(value, np.ndarray):
+        return (value.shape, value.tobytes())
+    if isinstance(value, tuple):
+        return tuple(_fingerprint(v) for v in value)
+    return value
+
+
+def _batch_key(loop: DirectLoop) -> tuple:
+    """Runs with equal keys share one batch: same state layout, sub-steps, excitation on or
+    off, and the same damper-side parameters (the laws' gains may differ)."""
+    sim = loop.rig.simulator
+    m = sim._mats
+    layout = (sim._N, sim._nw, sim._n, int(m["substeps"]), float(m["h"]), m["Sacc"].shape)
+    return (*layout, sim.nonlinear_contact, bool(sim._exc_active),
+            _fingerprint(_shared_damper_side(loop)))  # fmt: skip
+
+
+def _law(loops: Sequence[DirectLoop]) -> tuple:
+    """Per-run law: strategy code, on-off variant, current cap, (alpha, skyhook and
+    groundhook gains, law's max current, fixed current)."""
+    strategy, on_off, cap, gains = [], [], [], []
+    for loop in loops:
+        ctrl = loop.controller.controller
+        code = _STRATEGY_CODES.get(ctrl.strategy, 3)
+        fixed = {0: 0.0, 1: ctrl.passive_on_current_a, 2: ctrl.constant_current_a}.get(code, 0.0)
+        strategy.append(code)
+        on_off.append(ctrl.variant == "on_off")
+        cap.append(bool(ctrl._cap_current))
+        gains.append((ctrl.effective_alpha(), ctrl.skyhook_damping_ns_per_m,
+                      ctrl.groundhook_damping_ns_per_m, ctrl.max_current_a, fixed))  # fmt: skip
+    return (np.array(strategy, dtype=np.int64), np.array(on_off, dtype=np.bool_),
+            np.array(cap, dtype=np.bool_), np.array(gains, dtype=float))  # fmt: skip
+
+
+def _damper_state(loops: Sequence[DirectLoop]) -> tuple:
+    """The damper side's state, one row per run: estimator, coil currents, command buffer,
+    damper internal states and last kinematics (copies, written back afterwards)."""
+    ests = [loop.controller.controller.estimator for loop in loops]
+    banks = [loop.driver.dampers for loop in loops]
+    nd = len(banks[0].z)
+
+    def rows(values) -> np.ndarray:
+        return np.ascontiguousarray(np.stack([np.asarray(v, dtype=float) for v in values]))
+
+    x_prev = rows([np.zeros(nd) if b._x_prev is None else b._x_prev for b in banks])
+    return (
+        rows([e._s1 for e in ests]), rows([e._s2 for e in ests]),
+        rows([loop.driver.driver.current_a for loop in loops]), np.zeros((len(loops), nd)),
+        rows([b.z for b in banks]), rows([b.y for b in banks]), rows([b.u for b in banks]),
+        x_prev, rows([b._v_prev for b in banks]), np.array([banks[0]._x_prev is None]),
+    )  # fmt: skip
+
+
+def _distances(sim, n_steps: int) -> np.ndarray:
+    """Roller distance before each step, accumulated as the simulator does it."""
+    dist = np.empty(n_steps)
+    d = sim.distance_m
+    for k in range(n_steps):
+        dist[k] = d
+        d += sim.speed_mps * sim.control_period_s
+    return dist
+
+
+def fused_runs(loops: Sequence[DirectLoop], n_steps: int, record_every: int = 1,
+               chunk_steps: int = 2000) -> list[RunResult]:  # fmt: skip
+    """Advance freshly built :class:`DirectLoop` s by ``n_steps`` each, batched.
+
+    Runs with the same layout and damper side (:func:`_batch_key`) advance together, up to
+    ``BATCH_RUNS`` at a time, through one compiled loop whose RK4 runs across them in SIMD
+    lanes. Each gives the numbers of its ``loop.run(n_steps)`` bit for bit, and each loop's
+    simulator state, step index, time and distance, estimator, coil currents and damper
+    states are left as that run would leave them. Excitation is evaluated ``chunk_steps``
+    steps at a time.
+    """
+    if n_steps < 0 or record_every < 1:
+        raise ValueError(f"n_steps={n_steps!r} must be >= 0, record_every={record_every!r} >= 1")
+    for loop in loops:
+        _check_fresh(loop)
+    groups: dict[tuple, list[int]] = {}
+    for i, loop in enumerate(loops):
+        groups.setdefault(_batch_key(loop), []).append(i)
+    results: list[RunResult | None] = [None] * len(loops)
+    for members in groups.values():
+        for b in range(0, len(members), BATCH_RUNS):
+            part = members[b : b + BATCH_RUNS]
+            batch = [loops[i] for i in part]
+            for i, res in zip(part, _fused_batch(batch, n_steps, record_every, chunk_steps),
+                              strict=True):  # fmt: skip
+                results[i] = res
+    return results  # type: ignore[return-value]
+
+
+def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
+                 chunk_steps: int) -> list[RunResult]:  # fmt: skip
+    sims = [loop.rig.simulator for loop in loops]
+    s0, R = sims[0], len(loops)
+    mats = [sim._mats for sim in sims]
+    S, h = int(mats[0]["substeps"]), float(mats[0]["h"])
+    N, nw, n = s0._N, s0._nw, s0._n
+    nd, n_acc = len(s0.damper_names), mats[0]["Sacc"].shape[0]
+    exc = bool(s0._exc_active)
+    K = 2 * S + 1 if exc else 1
+    shared = _shared_damper_side(loops[0])
+    state = _damper_state(loops)
+    dmp = ((*shared[0], *state), *shared[1:])
+    law = _law(loops)
     n_rec = -(-n_steps // record_every)
-    n_acc = mats["Sacc"].shape[0]
-    rec = (np.zeros((n_rec, sim._n)), np.zeros((n_rec, sim._n)), np.zeros((n_rec, n_acc)),
-           np.zeros((n_rec, nd)), np.zeros((n_rec, nd)))  # fmt: skip
+    rec = tuple(np.zeros((R, n_rec, k)) for k in (n, n, n_acc, nd, nd))
+    status = np.array([0, -1], dtype=np.int64)
+    if R == 1:
+        m = mats[0]
+        u_now = np.array(np.ravel(s0._u_now), dtype=float)
+        rig1 = (
+            (s0._xa, s0._xta, s0._force, s0._DT_neg, s0._g_hold, m["Eq"], m["Uz"], m["bias"],
+             m["Bg"], m["Sacc"], s0._Sg, s0._Dqv, s0._Z, s0._work_for(S), m["rk4_weights"],
+             u_now),
+            (*m["Aa_csr"], *m["Wz_csr"]), (nw, N, n, S), h, bool(s0.nonlinear_contact),
+        )  # fmt: skip
+
+        def advance(k0: int, steps: int, U: np.ndarray) -> None:
+            _loop_one(k0, steps, record_every, rig1, dmp, law, U, rec, status)
+
+        def final(r: int) -> tuple:
+            return s0._xa, s0._force, s0._g_hold, u_now
+    else:
+        ops = rk.batch_operators([sim.operator_matrices() for sim in sims])
+
+        def cols(arrays) -> np.ndarray:
+            return np.ascontiguousarray(np.stack([np.asarray(a, dtype=float) for a in arrays], -1))
+
+        xa = cols([sim._xa for sim in sims])
+        force = cols([sim._force for sim in sims])
+        g_hold = cols([sim._g_hold for sim in sims])  # -D^T F, written by each RK4 period
+        u_now_b = cols([np.ravel(sim._u_now) for sim in sims])
+        rk_scratch = (np.zeros((N + 2 * nw, R)), g_hold, np.zeros((n, R)), np.zeros((K, N, R)),
+                      np.zeros((K, 6 * nw, R)), *(np.zeros((N, R)) for _ in range(4)),
+                      np.zeros((6 * nw, R)))  # fmt: skip
+        sens_scratch = (np.zeros((n, R)), np.zeros((6 * nw, R)), np.zeros((6 * nw, R)),
+                        np.zeros((n_acc, R)))  # fmt: skip
+        rig = (xa, force, g_hold, u_now_b, np.zeros((n_acc, R)), np.zeros((2 * nd, R)), ops,
+               cols([m["bias"] for m in mats]), rk_scratch, sens_scratch, np.zeros(R),
+               (nw, N, n, S), h, mats[0]["rk4_weights"], bool(s0.nonlinear_contact))  # fmt: skip
+
+        def advance(k0: int, steps: int, U: np.ndarray) -> None:
+            _loop(k0, steps, record_every, rig, dmp, law, U, rec, status)
+
+        def final(r: int) -> tuple:
+            return xa[:, r], force[:, r], g_hold[:, r], u_now_b[:, r]
+
+    dists = [_distances(sim, n_steps) for sim in sims] if exc else None
+    tau = np.arange(2 * S + 1) * (0.5 * h)
     t0 = time.perf_counter()
-    done = _loop(n_steps, record_every, rig, sim_f, sim_i, U_all, ctrl_f, ctrl_i, tables, dmp_f,
-                 float(bank._imax), dmp_state, *rec)  # fmt: skip
-    wall = time.perf_counter() - t0
-    # leave the objects as loop.run would (state, time, the cores' internal states)
+    for k0 in range(0, n_steps, chunk_steps):
+        steps = min(chunk_steps, n_steps - k0)
+        if exc:
+            U_chunk = np.empty((steps, K, 3 * nw, R))
+            for r, sim in enumerate(sims):
+                U_chunk[..., r] = sim.excitation_inputs(dists[r][k0 : k0 + steps], tau)
+        else:
+            U_chunk = np.zeros((1, 1, 3 * nw, R))
+        advance(k0, steps, U_chunk)
+        if status[1] >= 0:
+            break
+    wall = (time.perf_counter() - t0) / R
+    done = int(status[0])
+    out = []
+    for r, (loop, sim) in enumerate(zip(loops, sims, strict=True)):
+        _write_back(loop, r, state, done, *final(r))
+        if status[1] == r:
+            raise FloatingPointError(f"state became non-finite at step {done + 1} "
+                                     f"(parameters {loop.parameters!r})")  # fmt: skip
+        nb = sim._Sb.shape[0]
+        signals = {"positions": rec[0][r], "velocities": rec[1][r],
+                   "bogie_frame_lateral_accel": rec[2][r][:, :nb],
+                   "carbody_lateral_accel": rec[2][r][:, nb:],
+                   "damper_force": rec[3][r], "coil_current": rec[4][r]}  # fmt: skip
+        out.append(
+            RunResult(
+                parameters=loop.parameters,
+                n_steps=n_steps,
+                period_s=sim.control_period_s,
+                record_every=record_every,
+                dof_names=tuple(sim.dof_names),
+                signals=signals,
+                final_state=sim.state_vector,
+                wall_s=wall,
+                summary=_summary(signals),
+            )
+        )
+    if status[1] >= 0:  # a later member failed: the earlier ones were written back
+        raise FloatingPointError(f"state became non-finite at step {done + 1}")
+    return out
+
+
+def _write_back(loop: DirectLoop, r: int, state: tuple, done: int, xa, force, g_hold,
+                u_now) -> None:  # fmt: skip
+    """Leave run r's cores as ``loop.run(done)`` would."""
+    sim, bank, drv = loop.rig.simulator, loop.driver.dampers, loop.driver.driver
+    est = loop.controller.controller.estimator
+    s1, s2, coil, _, z, y, u, x_prev, v_prev, _ = state
+    sim._xa[:] = xa
+    sim._force[:] = force
+    sim._g_hold[:] = g_hold
     sim.step_index += done
     sim.time_s = sim.step_index * sim.control_period_s
     for _ in range(done):
         sim.distance_m += sim.speed_mps * sim.control_period_s
     if done:
-        sim._u_now = U_all[done - 1, -1].copy() if sim._exc_active else sim._u_now
-        bank.z, bank.y, bank.u = z, y, u
-        bank._x_prev, bank._v_prev = x_prev, v_prev
-        drv.current_a = coil.copy()
+        if sim._exc_active:
+            sim._u_now = np.array(u_now)
+        est._s1[:], est._s2[:] = s1[r], s2[r]
+        bank.z, bank.y, bank.u = z[r].copy(), y[r].copy(), u[r].copy()
+        bank._x_prev, bank._v_prev = x_prev[r].copy(), v_prev[r].copy()
+        drv.current_a = coil[r].copy()
         loop.rig.reading = sim.sensors()
-    if done < n_steps:
-        raise FloatingPointError(f"state became non-finite at step {done + 1}")
-    nb = sim._Sb.shape[0]
-    signals = dict(zip(("positions", "velocities"), rec[:2], strict=True))
-    signals["bogie_frame_lateral_accel"] = rec[2][:, :nb]
-    signals["carbody_lateral_accel"] = rec[2][:, nb:]
-    signals["damper_force"], signals["coil_current"] = rec[3], rec[4]
-    return RunResult(
-        parameters=loop.parameters,
-        n_steps=n_steps,
-        period_s=sim.control_period_s,
-        record_every=record_every,
-        dof_names=tuple(sim.dof_names),
-        signals=signals,
-        final_state=sim.state_vector,
-        wall_s=wall,
-        summary=_summary(signals),
-    )
+
+
+def fused_run(loop: DirectLoop, n_steps: int, record_every: int = 1) -> RunResult:
+    """Advance a freshly built :class:`DirectLoop` by ``n_steps`` in one compiled loop (a
+    batch of one, :func:`fused_runs`): the same numbers as ``loop.run(n_steps)``, bit for
+    bit, with the loop's cores left as that run would leave them."""
+    return fused_runs([loop], n_steps, record_every)[0]
 
 
 def _summary(signals: dict[str, np.ndarray]) -> dict[str, float]:
@@ -284,7 +503,7 @@ _PARSED: dict[str, Any] = {}
 
 
 @contextlib.contextmanager
-def _parsed_once() -> Iterator[None]:
+def parsed_once() -> Iterator[None]:
     """While building ensemble runs, parse each YAML text once per process.
 
     Building a DirectLoop reads rig.yaml three times and the damper and vehicle files;
@@ -310,19 +529,23 @@ def _parsed_once() -> Iterator[None]:
 def run_one(overrides: Mapping[str, Mapping[str, Any]] | None, n_steps: int,
             record_every: int = 1, parameter_file: str | None = None) -> RunResult:  # fmt: skip
     """Build one direct run from ``loop_parameters(parameter_file, overrides)`` and run it."""
-    with _parsed_once():
+    with parsed_once():
         loop = DirectLoop(loop_parameters(parameter_file, overrides))
     return fused_run(loop, n_steps, record_every)
 
 
 def _run_chunk(args) -> list[RunResult]:
+    """Build the runs of one chunk and advance them as batches (:func:`fused_runs`)."""
     sets, n_steps, record_every, parameter_file = args
-    return [run_one(s, n_steps, record_every, parameter_file) for s in sets]
+    with parsed_once():
+        loops = [DirectLoop(loop_parameters(parameter_file, s)) for s in sets]
+    return fused_runs(loops, n_steps, record_every)
 
 
 def _warm() -> None:
-    """Load the cached compiled kernels in a worker before it is timed."""
-    run_one(None, 2)
+    """Load the cached compiled loops (single run and batch) in a worker before it is timed."""
+    _run_chunk(([None], 2, 1, None))
+    _run_chunk(([None, None], 2, 1, None))
 
 
 def run_ensemble(

@@ -80,3 +80,28 @@ def test_bench_readme_section_is_the_only_change(tmp_path):
     readme.write_text("no markers\n")
     with pytest.raises(ValueError, match="bench:begin"):
         write_readme("x", readme)
+
+
+def test_a_batch_of_different_runs_reproduces_each_direct_loop():
+    """Runs batched together (different speeds, laws, variants, dampers' currents) give
+    each run's DirectLoop numbers bit for bit, and runs that cannot share a batch (with and
+    without excitation) are split into separate batches."""
+    from rig_studies.ensemble import fused_runs
+
+    sets = [
+        {"rig_sim": {"speed_kmh": 160.0, **PERTURB}, "damper_ctrl": {"strategy": "passive_off"}},
+        {"rig_sim": {"speed_kmh": 240.0, **PERTURB}, "damper_ctrl": {"variant": "continuous"}},
+        {"rig_sim": {"speed_kmh": 300.0, **PERTURB}, "damper_ctrl": {"strategy": "skyhook"}},
+        {"rig_sim": {"excitation": SINE}, "damper_ctrl": {"alpha": 0.7}},
+        {"rig_sim": {"speed_kmh": 200.0, "excitation": SINE}},
+    ]
+    n = 400
+    batched = fused_runs([DirectLoop(loop_parameters(overrides=s)) for s in sets], n, 3,
+                         chunk_steps=150)  # fmt: skip
+    for s, res in zip(sets, batched, strict=True):
+        alone = DirectLoop(loop_parameters(overrides=s))
+        rec = alone.run(n).arrays()
+        for key in SIGNALS:
+            assert np.array_equal(rec[key][::3], res.signals[key]), (s, key)
+        assert np.array_equal(alone.rig.simulator.state_vector, res.final_state)
+    assert not np.array_equal(batched[0].final_state, batched[1].final_state)
