@@ -33,6 +33,7 @@ from rig_sim.stability import critical_speeds, least_damping_ratio
 from rig_sim.vehicle import build_model, load_vehicle
 from rig_studies.campaign import Controller, execute
 from rig_studies.direct import DirectLoop, loop_parameters
+from rig_studies.ensemble import run_direct
 from rig_studies.metrics import limit_cycle_amplitude, nonlinear_critical_speed
 
 THRESHOLD_M = 0.5e-3  # seed 002 §4.2
@@ -128,7 +129,7 @@ class BifurcationResult:
 
 def _point(item: tuple) -> BifurcationPoint:
     mode, speed, parameters, n_steps, tail_s = item
-    rec = DirectLoop(parameters).run(n_steps)
+    rec = run_direct(DirectLoop(parameters), n_steps)
     pos = rec.arrays()["positions"]
     fs = 1.0 / rec.period_s
     best = None

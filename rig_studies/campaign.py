@@ -25,6 +25,7 @@ from rig_sim.resources import config_dir
 from rig_sim.rig_station import bogie_mass_kg
 from rig_sim.vehicle import load_vehicle
 from rig_studies.direct import NODES, DirectLoop, Recording, loop_parameters
+from rig_studies.ensemble import run_direct
 from rig_studies.metrics import (
     G0_MPS2,
     en14363_limit_mps2,
@@ -461,7 +462,7 @@ def run_recording(
         from rig_studies.ros_runner import run_lockstep  # lazy: rclpy only on this path
 
         return run_lockstep(parameters, n_steps, mcap_path=mcap_path)
-    return DirectLoop(parameters).run(n_steps)
+    return run_direct(DirectLoop(parameters), n_steps)
 
 
 def ros_available() -> str | None:

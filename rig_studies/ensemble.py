@@ -35,7 +35,7 @@ from numba import njit
 from damper_ctrl import kernels as dk
 from rig_sim import kernels as rk
 from rig_sim.kernels import rk4_period_runs, sensor_values_runs
-from rig_studies.direct import DirectLoop, loop_parameters
+from rig_studies.direct import DirectLoop, Recording, loop_parameters
 
 BATCH_RUNS = 16  # runs per batch: enough SIMD lanes to amortise the loops, all in cache
 _STRATEGY_CODES = {"passive_off": 0, "passive_on": 1, "constant": 2}  # feedback laws: 3
@@ -47,6 +47,7 @@ SIGNALS = (
     "carbody_lateral_accel",
     "damper_force",
     "coil_current",
+    "lateral_contact_force",
 )
 
 
@@ -103,10 +104,13 @@ def _damper_side(dmp, law, acc, stroke, rate, force, accel, vel, demand):
 
 
 @njit(cache=True, error_model="numpy")
-def _record(rec, row, r, xa, n, acc, force, coil):
-    """Row ``row`` of run r's recording: the state, sensors, held force and coil currents
-    at the start of the step (as :class:`rig_studies.direct.Recording`)."""
-    rec_pos, rec_vel, rec_acc, rec_force, rec_cur = rec
+def _record(rec, row, r, xa, n, acc, force, coil, contact, u):
+    """Row ``row`` of run r's recording: the state, sensors, held force, coil currents and
+    lateral contact forces at the start of the step (as :class:`rig_studies.direct.Recording`
+    and ``RigSimulator.state``). ``xa`` holds [x, g_nl(x)] as the sensors left it."""
+    rec_pos, rec_vel, rec_acc, rec_force, rec_cur, rec_lat = rec
+    Wr, Ur, kgy, W, nw, N = contact
+    rk.contact_force(xa[:N], u, Wr, Ur, xa[N : N + nw], kgy, W, nw, rec_lat[r, row])
     for i in range(n):
         rec_pos[r, row, i] = xa[i]
         rec_vel[r, row, i] = xa[n + i]
@@ -118,7 +122,7 @@ def _record(rec, row, r, xa, n, acc, force, coil):
 
 
 @njit(cache=True, error_model="numpy")
-def _loop(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
+def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
     """Steps k0 .. k0 + n_steps - 1 of a batch of R >= 2 runs: the damper side of all runs,
     one batched RK4 period and the sensors of all runs (see module docstring).
 
@@ -136,7 +140,8 @@ def _loop(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
     acc_r = np.empty((R, n_acc))
     stroke, rate, force_r = np.empty((R, nd)), np.empty((R, nd)), np.empty((R, nd))
     accel, vel, demand = np.empty((R, 2 * nd)), np.empty((R, 2 * nd)), np.empty((R, nd))
-    xa_r = np.empty(2 * n)
+    xa_r = np.empty(xa.shape[0])
+    u_r = np.empty(u_now.shape[0])
     exc = U_chunk.shape[0] > 1
     sensor_values_runs(xa, g_hold, u_now, ops, bias, nw, N, nonlinear, sens_scratch, acc, sr)
     for k in range(n_steps):
@@ -149,10 +154,14 @@ def _loop(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
             for i in range(n_acc):
                 acc_r[r, i] = acc[i, r]
         if kk % every == 0:
+            Wr, Ur, kgy, W = contact
             for r in range(R):
-                for i in range(2 * n):
+                for i in range(xa_r.size):
                     xa_r[i] = xa[i, r]
-                _record(rec, kk // every, r, xa_r, n, acc_r[r], force_r[r], coil[r])
+                for i in range(u_r.size):
+                    u_r[i] = u_now[i, r]
+                _record(rec, kk // every, r, xa_r, n, acc_r[r], force_r[r], coil[r],
+                        (Wr[r], Ur[r], kgy[r], W[r], nw, N), u_r)  # fmt: skip
         _damper_side(dmp, law, acc_r, stroke, rate, force_r, accel, vel, demand)
         for r in range(R):
             for i in range(nd):
@@ -173,7 +182,7 @@ def _loop(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
 
 
 @njit(cache=True, error_model="numpy")
-def _loop_one(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
+def _loop_one(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
     """:func:`_loop` for a single run, with the simulator's own (scalar) kernels: the
     batched kernels pay per-lane overhead that only a batch amortises."""
     (xa, xta, force, DTn, g_hold, Eq, Uz, bias, Bg, Sacc, Sg, Dqv, Z, work, w, u_now) = rig[0]
@@ -197,7 +206,9 @@ def _loop_one(k0, n_steps, every, rig, dmp, law, U_chunk, rec, status):
             stroke[0, i] = sr[i]
             rate[0, i] = sr[nd + i]
         if kk % every == 0:
-            _record(rec, kk // every, 0, xa, n, acc[0], force, coil[0])
+            Wr, Ur, kgy, W = contact
+            _record(rec, kk // every, 0, xa, n, acc[0], force, coil[0],
+                    (Wr[0], Ur[0], kgy[0], W[0], nw, N), u_now)  # fmt: skip
         _damper_side(dmp, law, acc, stroke, rate, force2, accel, vel, demand)
         U = U_chunk[k, :, :, 0] if exc else U_chunk[0, :, :, 0]
         ss = rk.rk4_period(xa, xta, force, DTn, g_hold, U, Eq, Uz, bias, Bg, ap, ai, av, zp,
@@ -225,8 +236,30 @@ class RunResult:
     dof_names: tuple[str, ...]
     signals: dict[str, np.ndarray]
     final_state: np.ndarray
+    damper_names: tuple[str, ...] = ()
+    speed_mps: float = 0.0
     wall_s: float = 0.0
     summary: dict[str, float] = field(default_factory=dict)
+
+    def recording(self) -> Recording:
+        """The run as the :class:`rig_studies.direct.Recording` that ``DirectLoop.run``
+        returns (with ``record_every`` > 1: every ``record_every``-th step)."""
+        rec = Recording(self.period_s * self.record_every, self.dof_names, self.damper_names)
+        for key in SIGNALS:
+            setattr(rec, key, list(self.signals[key]))
+        rec.speed_mps = [self.speed_mps] * len(rec.positions)
+        return rec
+
+
+def run_direct(loop: DirectLoop, n_steps: int) -> Recording:
+    """``loop.run(n_steps)`` of a freshly built loop, with the same Recording (bit for bit),
+    through the fused compiled loop when it covers the run (lock-step, RK4), which is
+    several times faster; else through ``DirectLoop.run`` itself."""
+    try:
+        _check_fresh(loop)
+    except ValueError:
+        return loop.run(n_steps)
+    return fused_run(loop, n_steps).recording()
 
 
 def _check_fresh(loop: DirectLoop) -> None:
@@ -367,7 +400,14 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
     dmp = ((*shared[0], *state), *shared[1:])
     law = _law(loops)
     n_rec = -(-n_steps // record_every)
-    rec = tuple(np.zeros((R, n_rec, k)) for k in (n, n, n_acc, nd, nd))
+    rec = tuple(np.zeros((R, n_rec, k)) for k in (n, n, n_acc, nd, nd, nw))
+    contact = tuple(
+        np.ascontiguousarray(np.stack(a))
+        for a in zip(
+            *((m["Wr"], m["Ur"], sim._kgy, sim._W) for sim, m in zip(sims, mats, strict=True)),
+            strict=True,
+        )
+    )
     status = np.array([0, -1], dtype=np.int64)
     if R == 1:
         m = mats[0]
@@ -380,7 +420,7 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
         )  # fmt: skip
 
         def advance(k0: int, steps: int, U: np.ndarray) -> None:
-            _loop_one(k0, steps, record_every, rig1, dmp, law, U, rec, status)
+            _loop_one(k0, steps, record_every, rig1, dmp, law, contact, U, rec, status)
 
         def final(r: int) -> tuple:
             return s0._xa, s0._force, s0._g_hold, u_now
@@ -404,7 +444,7 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
                (nw, N, n, S), h, mats[0]["rk4_weights"], bool(s0.nonlinear_contact))  # fmt: skip
 
         def advance(k0: int, steps: int, U: np.ndarray) -> None:
-            _loop(k0, steps, record_every, rig, dmp, law, U, rec, status)
+            _loop(k0, steps, record_every, rig, dmp, law, contact, U, rec, status)
 
         def final(r: int) -> tuple:
             return xa[:, r], force[:, r], g_hold[:, r], u_now_b[:, r]
@@ -435,7 +475,8 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
         signals = {"positions": rec[0][r], "velocities": rec[1][r],
                    "bogie_frame_lateral_accel": rec[2][r][:, :nb],
                    "carbody_lateral_accel": rec[2][r][:, nb:],
-                   "damper_force": rec[3][r], "coil_current": rec[4][r]}  # fmt: skip
+                   "damper_force": rec[3][r], "coil_current": rec[4][r],
+                   "lateral_contact_force": rec[5][r]}  # fmt: skip
         out.append(
             RunResult(
                 parameters=loop.parameters,
@@ -445,6 +486,8 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
                 dof_names=tuple(sim.dof_names),
                 signals=signals,
                 final_state=sim.state_vector,
+                damper_names=tuple(sim.damper_names),
+                speed_mps=sim.speed_mps,
                 wall_s=wall,
                 summary=_summary(signals),
             )

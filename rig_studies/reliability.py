@@ -363,6 +363,7 @@ def run_time_domain(parameters: Mapping[str, float], scenario: Scenario) -> dict
     from rig_sim.vehicle import build_model, load_vehicle
     from rig_studies import metrics
     from rig_studies.direct import DirectLoop, loop_parameters
+    from rig_studies.ensemble import run_direct
 
     overrides = dict(scenario.overrides)
     overrides.update(parameters)
@@ -394,7 +395,7 @@ def run_time_domain(parameters: Mapping[str, float], scenario: Scenario) -> dict
         os.unlink(path)
     fs = 1.0 / loop.period_s
     n_steps = int(round(scenario.duration_s * fs))
-    rec = loop.run(n_steps).arrays()
+    rec = run_direct(loop, n_steps).arrays()
     n0 = min(int(round(scenario.discard_s * fs)), n_steps - 16)
     bogie = rec["bogie_frame_lateral_accel"][n0:]
     car = rec["carbody_lateral_accel"][n0:]
