@@ -4,8 +4,9 @@ it, both measured in this run on this machine (medians of repeats).
 Figures
 1. direct mode, default vehicle (high_speed_train), four MR dampers, nonlinear contact,
    1 kHz control, RK4 with 4 sub-steps, 3 mm initial disturbance at 300 km/h:
-   real-time factor of ``DirectLoop.run`` (stations + recording, as the ROS nodes compose
-   them) and of ``ensemble.fused_run`` (the same kernels in one compiled loop);
+   real-time factor of ``ensemble.run_direct`` (the fused compiled loop that campaigns,
+   sweeps and reliability runs use, every step recorded) and of ``DirectLoop.run`` (the
+   per-step stations, as the ROS nodes compose them: same kernels, same numbers);
    baseline: the pre-optimisation pure-numpy RK4 period of the same model
    (bench/reference_numpy.py), step only, against the compiled step only;
 2. ensemble throughput (Monte Carlo of 64 parameter sets, ``ensemble.run_ensemble``,
@@ -49,7 +50,7 @@ def _median(fn, repeats: int) -> float:
 
 def direct_rtf(n_steps: int, repeats: int) -> dict[str, float]:
     from rig_studies.direct import DirectLoop, loop_parameters
-    from rig_studies.ensemble import fused_run
+    from rig_studies.ensemble import run_direct
 
     def station_path(clock=time.perf_counter) -> float:
         loop = DirectLoop(loop_parameters(overrides=DEFAULT_RUN))
@@ -60,7 +61,7 @@ def direct_rtf(n_steps: int, repeats: int) -> dict[str, float]:
     def fused(clock=time.perf_counter) -> float:
         loop = DirectLoop(loop_parameters(overrides=DEFAULT_RUN))
         t0 = clock()
-        fused_run(loop, 5 * n_steps)
+        run_direct(loop, 5 * n_steps)
         return 5 * n_steps * loop.period_s / (clock() - t0)
 
     return {
@@ -224,14 +225,12 @@ def rows(r: dict[str, float]) -> list[tuple[str, str, str]]:
     """(figure, value, baseline) rows of the report and the README table."""
     c = int(r["cores"])
     return [
-        ("direct run, real-time factor (DirectLoop, stations + recording)",
-         f"{r['direct_rtf']:.1f}x", "target 50x"),
-        ("same, CPU time of the process (load-independent)", f"{r['direct_rtf_cpu']:.1f}x",
-         "-"),
-        ("direct run, real-time factor (fused compiled loop, same kernels)",
-         f"{r['fused_rtf']:.1f}x", f"{r['direct_rtf']:.1f}x DirectLoop"),
+        ("direct run, real-time factor (run_direct: fused compiled loop, every step recorded)",
+         f"{r['fused_rtf']:.1f}x", "target 50x"),
         ("same, CPU time of the process (load-independent)", f"{r['fused_rtf_cpu']:.1f}x",
          "-"),
+        ("same run through DirectLoop.run (per-step stations, as the ROS nodes compose them)",
+         f"{r['direct_rtf']:.1f}x", f"CPU {r['direct_rtf_cpu']:.1f}x"),
         ("simulator step only, real-time factor (compiled RK4)", f"{r['step_rtf']:.1f}x",
          f"{r['numpy_step_rtf']:.1f}x old numpy RK4 step"),
         (f"ensemble {int(r['ensemble_runs'])} runs x {r['ensemble_seconds']:g} s, "

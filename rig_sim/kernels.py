@@ -299,13 +299,30 @@ def csr_matvec_runs(op, x, out):
 
 
 @njit(cache=True, error_model="numpy")
+def csr_matvec_add_runs(op, x, add, out):
+    """out[:, r] = M_r x[:, r] + add[:, r], the sum completed before the addition (as the
+    scalar kernels do it in two passes), row by row."""
+    ptr, idx, val = op
+    R = x.shape[1]
+    for row in range(ptr.size - 1):
+        o = out[row]
+        for r in range(R):
+            o[r] = 0.0
+        for j in range(ptr[row], ptr[row + 1]):
+            v = val[j]
+            xr = x[idx[j]]
+            for r in range(R):
+                o[r] += v[r] * xr[r]
+        a = add[row]
+        for r in range(R):
+            o[r] += a[r]
+
+
+@njit(cache=True, error_model="numpy")
 def nonlinear_tail_runs(xa, zexc, wz, nw, N, Z):
     """:func:`nonlinear_tail` for every run (xa: (N + 2nw, R); zexc, Z: (6nw, R))."""
     R = xa.shape[1]
-    csr_matvec_runs(wz, xa, Z)
-    for i in range(6 * nw):
-        for r in range(R):
-            Z[i, r] += zexc[i, r]
+    csr_matvec_add_runs(wz, xa, zexc, Z)
     for i in range(nw):
         for r in range(R):
             ua = Z[i, r]
@@ -326,10 +343,7 @@ def rhs_runs(xa, cst, zexc, ops, nw, N, nonlinear, Z, out):
     """:func:`rhs` for every run."""
     if nonlinear:
         nonlinear_tail_runs(xa, zexc, ops[OP_WZ], nw, N, Z)
-    csr_matvec_runs(ops[OP_A], xa, out)
-    for i in range(N):
-        for r in range(xa.shape[1]):
-            out[i, r] += cst[i, r]
+    csr_matvec_add_runs(ops[OP_A], xa, cst, out)
 
 
 @njit(cache=True, error_model="numpy")
