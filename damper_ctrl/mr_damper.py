@@ -19,6 +19,7 @@ force ``F > 0`` resists a positive stroke rate (a passive damper gives ``F = c *
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections.abc import Sequence
@@ -498,39 +499,8 @@ class ForceCurrentMap:
         n_force: int = 101,
     ) -> None:
         self.params = params
-        imax = params.max_current_a
-        self.rate_grid = np.linspace(0.0, params.max_stroke_rate_m_s, n_rate)
-        self.current_grid = np.linspace(0.0, imax, n_current)
-        table = quasi_static_force(params, self.rate_grid[:, None], self.current_grid[None, :])
-        eps = 1e-9 * (1.0 + np.abs(table).max()) * np.arange(n_current)[None, :]
-        self.table = np.maximum.accumulate(table, axis=1) + eps
-        self._dv = self.rate_grid[1] - self.rate_grid[0]
-        self._inv_dv = 1.0 / self._dv
-        self._di = self.current_grid[1] - self.current_grid[0]
-        self._nv = n_rate
-        # direct inverse table on a fine current grid
-        fine_i = np.linspace(0.0, imax, 8 * (n_current - 1) + 1)
-        fine = quasi_static_force(params, self.rate_grid[:, None], fine_i[None, :])
-        fine = np.maximum.accumulate(fine, axis=1) + 1e-9 * (1.0 + fine.max()) * np.linspace(
-            0.0, 1.0, fine_i.size
-        )
-        f_lo, f_hi = fine[:, 0], fine[:, -1]
-        span = f_hi - f_lo
-        levels = np.linspace(0.0, 1.0, n_force)
-        inv = np.empty((n_rate, n_force))
-        for r in range(n_rate):
-            inv[r] = np.interp(f_lo[r] + span[r] * levels, fine[r], fine_i)
-        inv[:, 0], inv[:, -1] = 0.0, imax
-        self.inverse_table = inv
-        self._nf = n_force
-        pad = np.append  # one extra row so that index iv + 1 is always valid
-        self._f_lo = pad(f_lo, f_lo[-1])
-        self._d_lo = np.diff(self._f_lo, append=0.0)
-        self._span = pad(span, span[-1])
-        self._d_span = np.diff(self._span, append=0.0)
-        inv_p = np.vstack([inv, inv[-1:]])
-        self._inv_flat = inv_p.reshape(-1)
-        self._inv_dj = np.diff(inv_p, axis=1, append=inv_p[:, -1:]).reshape(-1)
+        # the tables depend on the (frozen) parameters and grid only: built once per process
+        self.__dict__.update(_force_map_tables(params, n_rate, n_current, n_force))
 
     def force(self, rate_m_s: np.ndarray, current_a: np.ndarray) -> np.ndarray:
         """Bilinear table look-up of ``|F|`` (N); arrays of equal length."""
@@ -655,3 +625,44 @@ def equivalent_viscous_damping(
     loops = harmonic_loops(params, amplitude_m, frequency_hz, [current_a])
     w = 2.0 * math.pi * frequency_hz
     return float(loops.energy_per_cycle_j[0] / (math.pi * w * amplitude_m**2))
+
+
+@functools.lru_cache(maxsize=32)
+def _force_map_tables(params: MRDamperParams, n_rate: int, n_current: int, n_force: int) -> dict:
+    """The arrays of a :class:`ForceCurrentMap`, shared by maps of equal parameters (no one
+    writes to them)."""
+    t: dict = {}
+    imax = params.max_current_a
+    t["rate_grid"] = np.linspace(0.0, params.max_stroke_rate_m_s, n_rate)
+    t["current_grid"] = np.linspace(0.0, imax, n_current)
+    table = quasi_static_force(params, t["rate_grid"][:, None], t["current_grid"][None, :])
+    eps = 1e-9 * (1.0 + np.abs(table).max()) * np.arange(n_current)[None, :]
+    t["table"] = np.maximum.accumulate(table, axis=1) + eps
+    t["_dv"] = t["rate_grid"][1] - t["rate_grid"][0]
+    t["_inv_dv"] = 1.0 / t["_dv"]
+    t["_di"] = t["current_grid"][1] - t["current_grid"][0]
+    t["_nv"] = n_rate
+    # direct inverse table on a fine current grid
+    fine_i = np.linspace(0.0, imax, 8 * (n_current - 1) + 1)
+    fine = quasi_static_force(params, t["rate_grid"][:, None], fine_i[None, :])
+    fine = np.maximum.accumulate(fine, axis=1) + 1e-9 * (1.0 + fine.max()) * np.linspace(
+        0.0, 1.0, fine_i.size
+    )
+    f_lo, f_hi = fine[:, 0], fine[:, -1]
+    span = f_hi - f_lo
+    levels = np.linspace(0.0, 1.0, n_force)
+    inv = np.empty((n_rate, n_force))
+    for r in range(n_rate):
+        inv[r] = np.interp(f_lo[r] + span[r] * levels, fine[r], fine_i)
+    inv[:, 0], inv[:, -1] = 0.0, imax
+    t["inverse_table"] = inv
+    t["_nf"] = n_force
+    pad = np.append  # one extra row so that index iv + 1 is always valid
+    t["_f_lo"] = pad(f_lo, f_lo[-1])
+    t["_d_lo"] = np.diff(t["_f_lo"], append=0.0)
+    t["_span"] = pad(span, span[-1])
+    t["_d_span"] = np.diff(t["_span"], append=0.0)
+    inv_p = np.vstack([inv, inv[-1:]])
+    t["_inv_flat"] = inv_p.reshape(-1)
+    t["_inv_dj"] = np.diff(inv_p, axis=1, append=inv_p[:, -1:]).reshape(-1)
+    return t
