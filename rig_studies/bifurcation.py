@@ -31,9 +31,9 @@ import numpy as np
 from damper_ctrl.mr_damper import equivalent_viscous_damping, harmonic_loops, load_damper
 from rig_sim.stability import critical_speeds, least_damping_ratio
 from rig_sim.vehicle import build_model, load_vehicle
-from rig_studies.campaign import Controller, execute
-from rig_studies.direct import DirectLoop, loop_parameters
-from rig_studies.ensemble import run_direct
+from rig_studies.campaign import Controller, execute_batched
+from rig_studies.direct import DirectLoop, Recording, loop_parameters
+from rig_studies.ensemble import run_direct_many
 from rig_studies.metrics import limit_cycle_amplitude, nonlinear_critical_speed
 
 THRESHOLD_M = 0.5e-3  # seed 002 §4.2
@@ -127,9 +127,15 @@ class BifurcationResult:
         return f"< {v[-1]:.0f}"
 
 
-def _point(item: tuple) -> BifurcationPoint:
+def _points(items: list[tuple]) -> list[BifurcationPoint]:
+    """The diagram points of several runs (worker function), advanced together in batches."""
+    loops = [DirectLoop(parameters) for _, _, parameters, _, _ in items]
+    runs = run_direct_many(loops, [n_steps for _, _, _, n_steps, _ in items])
+    return [_point(item, rec) for item, (rec, _) in zip(items, runs, strict=True)]
+
+
+def _point(item: tuple, rec: Recording) -> BifurcationPoint:
     mode, speed, parameters, n_steps, tail_s = item
-    rec = run_direct(DirectLoop(parameters), n_steps)
     pos = rec.arrays()["positions"]
     fs = 1.0 / rec.period_s
     best = None
@@ -180,8 +186,8 @@ def bifurcation_diagram(
 ) -> BifurcationResult:
     """Brute-force bifurcation diagram of every mode in ``settings`` (module docstring)."""
     items = bifurcation_items(settings)
-    points = execute(
-        _point,
+    points = execute_batched(
+        _points,
         items,
         scheduler=scheduler,
         max_workers=max_workers,

@@ -25,7 +25,7 @@ from rig_sim.resources import config_dir
 from rig_sim.rig_station import bogie_mass_kg
 from rig_sim.vehicle import load_vehicle
 from rig_studies.direct import NODES, DirectLoop, Recording, loop_parameters
-from rig_studies.ensemble import run_direct
+from rig_studies.ensemble import BATCH_RUNS, run_direct, run_direct_many
 from rig_studies.metrics import (
     G0_MPS2,
     en14363_limit_mps2,
@@ -566,7 +566,48 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     """Run one RunSpec and return ``{"row": {...}, "history": {...}}`` (worker function)."""
     start = time.perf_counter()
     recording = run_recording(spec.parameters, spec.n_steps, ros=spec.ros, mcap_path=spec.mcap_path)
-    wall = time.perf_counter() - start
+    return _result(spec, recording, time.perf_counter() - start)
+
+
+def run_batch(specs: Sequence[RunSpec]) -> list[dict[str, Any]]:
+    """:func:`run_one` of several RunSpecs (worker function): the direct runs advance
+    together in batches (``ensemble.run_direct_many``, same numbers), ROS runs one by one."""
+    direct = [i for i, spec in enumerate(specs) if not spec.ros]
+    out: list[dict[str, Any] | None] = [None] * len(specs)
+    loops = [DirectLoop(specs[i].parameters) for i in direct]
+    runs = run_direct_many(loops, [specs[i].n_steps for i in direct])
+    for i, (recording, wall) in zip(direct, runs, strict=True):
+        out[i] = _result(specs[i], recording, wall)
+    for i, spec in enumerate(specs):
+        if spec.ros:
+            out[i] = run_one(spec)
+    return out  # type: ignore[return-value]
+
+
+def execute_batched(
+    fn: Callable[[list], list],
+    items: Iterable[Any],
+    *,
+    batch_size: int = BATCH_RUNS,
+    scheduler: str | None = None,
+    max_workers: int | None = None,
+    progress: bool = True,
+    description: str = "",
+) -> list:
+    """:func:`execute` over contiguous chunks of ``items`` (at most ``batch_size``, spread
+    evenly over the workers): ``fn`` takes a chunk and returns one result per item; the
+    results come back flat, in the order of ``items``."""
+    items = list(items)
+    workers = 1 if max_workers == 1 else (max_workers or default_workers())
+    size = max(1, min(batch_size, math.ceil(len(items) / workers)))
+    chunks = [items[i : i + size] for i in range(0, len(items), size)]
+    parts = execute(fn, chunks, scheduler=scheduler, max_workers=max_workers,
+                    progress=progress, description=description)  # fmt: skip
+    return [result for part in parts for result in part]
+
+
+def _result(spec: RunSpec, recording: Recording, wall: float) -> dict[str, Any]:
+    """The row and history of one finished run."""
     vehicle = load_vehicle(spec.parameters["rig_sim"]["vehicle"])
     c = spec.controller
     row: dict[str, Any] = {
@@ -647,8 +688,8 @@ def run_campaign(
     if mcap_dir is not None and ros:
         Path(mcap_dir).mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    results = execute(
-        run_one,
+    results = execute_batched(
+        run_batch,
         specs,
         scheduler=scheduler,
         max_workers=max_workers,

@@ -520,6 +520,28 @@ def _write_back(loop: DirectLoop, r: int, state: tuple, done: int, xa, force, g_
         loop.rig.reading = sim.sensors()
 
 
+def run_direct_many(
+    loops: Sequence[DirectLoop], n_steps: Sequence[int]
+) -> list[tuple[Recording, float]]:
+    """:func:`run_direct` of several freshly built loops (run i for ``n_steps[i]``): the
+    ones the fused loop covers advance in batches (:func:`fused_runs`), with the same
+    Recordings. Returns (Recording, that run's share of the wall time in s) per loop."""
+    out: list[tuple[Recording, float] | None] = [None] * len(loops)
+    fused: dict[int, list[int]] = {}
+    for i, (loop, n) in enumerate(zip(loops, n_steps, strict=True)):
+        try:
+            _check_fresh(loop)
+        except ValueError:
+            t0 = time.perf_counter()
+            out[i] = (loop.run(int(n)), time.perf_counter() - t0)
+            continue
+        fused.setdefault(int(n), []).append(i)
+    for n, members in fused.items():
+        for i, res in zip(members, fused_runs([loops[i] for i in members], n), strict=True):
+            out[i] = (res.recording(), res.wall_s)
+    return out  # type: ignore[return-value]
+
+
 def fused_run(loop: DirectLoop, n_steps: int, record_every: int = 1) -> RunResult:
     """Advance a freshly built :class:`DirectLoop` by ``n_steps`` in one compiled loop (a
     batch of one, :func:`fused_runs`): the same numbers as ``loop.run(n_steps)``, bit for
