@@ -283,8 +283,10 @@ def union_csr(matrices: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 @njit(cache=True, error_model="numpy")
-def csr_matvec_runs(op, x, out):
-    """out[:, r] = M_r x[:, r] for every run r (op = CSR of M, one value column per run)."""
+def csr_matvec_runs(op, x, out, add=None):
+    """out[:, r] = M_r x[:, r] (+ add[:, r]) for every run r; op = (indptr, indices,
+    values (nnz, R)). The sum is completed before ``add`` is added, as the scalar kernels
+    do it in two passes."""
     ptr, idx, val = op
     R = x.shape[1]
     for row in range(ptr.size - 1):
@@ -296,33 +298,17 @@ def csr_matvec_runs(op, x, out):
             xr = x[idx[j]]
             for r in range(R):
                 o[r] += v[r] * xr[r]
-
-
-@njit(cache=True, error_model="numpy")
-def csr_matvec_add_runs(op, x, add, out):
-    """out[:, r] = M_r x[:, r] + add[:, r], the sum completed before the addition (as the
-    scalar kernels do it in two passes), row by row."""
-    ptr, idx, val = op
-    R = x.shape[1]
-    for row in range(ptr.size - 1):
-        o = out[row]
-        for r in range(R):
-            o[r] = 0.0
-        for j in range(ptr[row], ptr[row + 1]):
-            v = val[j]
-            xr = x[idx[j]]
+        if add is not None:
+            a = add[row]
             for r in range(R):
-                o[r] += v[r] * xr[r]
-        a = add[row]
-        for r in range(R):
-            o[r] += a[r]
+                o[r] += a[r]
 
 
 @njit(cache=True, error_model="numpy")
 def nonlinear_tail_runs(xa, zexc, wz, nw, N, Z):
     """:func:`nonlinear_tail` for every run (xa: (N + 2nw, R); zexc, Z: (6nw, R))."""
     R = xa.shape[1]
-    csr_matvec_add_runs(wz, xa, zexc, Z)
+    csr_matvec_runs(wz, xa, Z, zexc)
     for i in range(nw):
         for r in range(R):
             ua = Z[i, r]
@@ -343,21 +329,15 @@ def rhs_runs(xa, cst, zexc, ops, nw, N, nonlinear, Z, out):
     """:func:`rhs` for every run."""
     if nonlinear:
         nonlinear_tail_runs(xa, zexc, ops[OP_WZ], nw, N, Z)
-    csr_matvec_add_runs(ops[OP_A], xa, cst, out)
+    csr_matvec_runs(ops[OP_A], xa, out, cst)
 
 
 @njit(cache=True, error_model="numpy")
 def excitation_terms_runs(u, g_hold, ops, bias, g, zexc):
-    """g = g_hold + Eq u and zexc = Uz u + bias for every run (u: (3nw, R))."""
-    R = u.shape[1]
-    csr_matvec_runs(ops[OP_EQ], u, g)
-    for i in range(g.shape[0]):
-        for r in range(R):
-            g[i, r] = g_hold[i, r] + g[i, r]
-    csr_matvec_runs(ops[OP_UZ], u, zexc)
-    for i in range(zexc.shape[0]):
-        for r in range(R):
-            zexc[i, r] += bias[i, r]
+    """g = g_hold + Eq u and zexc = Uz u + bias for every run (u: (3nw, R)); IEEE addition
+    is commutative, so (Eq u) + g_hold has the scalar kernels' bits."""
+    csr_matvec_runs(ops[OP_EQ], u, g, g_hold)
+    csr_matvec_runs(ops[OP_UZ], u, zexc, bias)
 
 
 @njit(cache=True, error_model="numpy")
@@ -413,9 +393,6 @@ def sensor_values_runs(xa, g_hold, u, ops, bias, nw, N, nonlinear, scratch, acc,
     excitation_terms_runs(u, g_hold, ops, bias, g, zexc)
     if nonlinear:
         nonlinear_tail_runs(xa, zexc, ops[OP_WZ], nw, N, Z)
-    csr_matvec_runs(ops[OP_SACC], xa, acc)
     csr_matvec_runs(ops[OP_SG], g, acc_g)
-    for i in range(acc.shape[0]):
-        for r in range(acc.shape[1]):
-            acc[i, r] = acc[i, r] + acc_g[i, r]
+    csr_matvec_runs(ops[OP_SACC], xa, acc, acc_g)  # Sacc [x, g_nl] + Sg g
     csr_matvec_runs(ops[OP_DQV], xa, sr)
