@@ -341,6 +341,14 @@ def excitation_terms_runs(u, g_hold, ops, bias, g, zexc):
 
 
 @njit(cache=True, error_model="numpy")
+def _stage_state(k, step, xa, N, out):
+    """out = k·step + xa on the first N rows (an RK4 stage's state), every run."""
+    for i in range(N):
+        for r in range(xa.shape[1]):
+            out[i, r] = k[i, r] * step + xa[i, r]
+
+
+@njit(cache=True, error_model="numpy")
 def rk4_period_runs(xa, F, U, ops, bias, scratch, nw, N, S, h, w, nonlinear, ss):
     """:func:`rk4_period` for R runs: xa (N + 2nw, R), F (nd, R), U (K, 3nw, R).
 
@@ -361,17 +369,11 @@ def rk4_period_runs(xa, F, U, ops, bias, scratch, nw, N, S, h, w, nonlinear, ss)
         m = 2 * k + 1 if K > 1 else 0
         e = 2 * k + 2 if K > 1 else 0
         rhs_runs(xa, cst[a], zx[a], ops, nw, N, nonlinear, Z, k1)
-        for i in range(N):
-            for r in range(R):
-                xta[i, r] = k1[i, r] * hh + xa[i, r]
+        _stage_state(k1, hh, xa, N, xta)
         rhs_runs(xta, cst[m], zx[m], ops, nw, N, nonlinear, Z, k2)
-        for i in range(N):
-            for r in range(R):
-                xta[i, r] = k2[i, r] * hh + xa[i, r]
+        _stage_state(k2, hh, xa, N, xta)
         rhs_runs(xta, cst[m], zx[m], ops, nw, N, nonlinear, Z, k3)
-        for i in range(N):
-            for r in range(R):
-                xta[i, r] = k3[i, r] * h + xa[i, r]
+        _stage_state(k3, h, xa, N, xta)
         rhs_runs(xta, cst[e], zx[e], ops, nw, N, nonlinear, Z, k4)
         for i in range(N):
             for r in range(R):
