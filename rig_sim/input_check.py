@@ -7,6 +7,7 @@ answered again (a peer that lost our answer at start-up asks again).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,7 +55,9 @@ def checked_array(name: str, values, expected_length: int) -> np.ndarray:
         raise RejectedInput(
             "wrong_length", f"{name} has {array.size} values, expected {expected_length}"
         )
-    if not np.all(np.isfinite(array)):
+    # A finite sum means every value is finite (NaN and inf propagate); an overflowing sum of
+    # finite values falls through to the element-wise check. ~5x cheaper than np.isfinite.
+    if not math.isfinite(float(array.sum())) and not np.all(np.isfinite(array)):
         bad = int(np.flatnonzero(~np.isfinite(array))[0])
         raise RejectedInput("non_finite", f"{name}[{bad}] = {array[bad]} is not finite")
     return array
