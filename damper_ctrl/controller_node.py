@@ -7,6 +7,7 @@ Wiring: /rig/sensors → ControllerStation → /rig/damper_current_cmd, /diagnos
 from __future__ import annotations
 
 import sys
+import threading
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -24,14 +25,22 @@ class DamperCtrlNode(Node):
         self.values = ros.declare_from_specs(self, PARAMETERS)
         self.station = build_controller_station(self.values)
         self.period_s = self.values["control_period_s"]
-        self.add_on_set_parameters_callback(ros.on_set_validator(PARAMETERS, self._apply))
+        # Subscriptions run on the lane thread, timers and parameters on the executor's.
+        self.loop_lock = threading.Lock()
+        self.add_on_set_parameters_callback(
+            ros.locked(self.loop_lock, ros.on_set_validator(PARAMETERS, self._apply))
+        )
         self.command_pub = self.create_publisher(DamperCurrent, "damper_current_cmd", ros.LOOP_QOS)
         self.diagnostics_pub = self.create_publisher(
             ros.DiagnosticArray, "/diagnostics", ros.DIAGNOSTICS_QOS
         )
-        self.create_subscription(RigSensors, "sensors", self._on_sensors, ros.LOOP_QOS)
+        self.create_subscription(
+            RigSensors, "sensors", ros.locked(self.loop_lock, self._on_sensors), ros.LOOP_QOS
+        )
         self.create_timer(
-            1.0, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            1.0,
+            ros.locked(self.loop_lock, self._publish_diagnostics),
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._message = DamperCurrent()
         self._message.header.frame_id = "rig"

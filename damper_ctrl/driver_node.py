@@ -7,6 +7,7 @@ Wiring: /rig/damper_current_cmd + /rig/sensors (damper strokes) → DriverStatio
 from __future__ import annotations
 
 import sys
+import threading
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -24,17 +25,24 @@ class CurrentDriverNode(Node):
         self.values = ros.declare_from_specs(self, PARAMETERS)
         self.station = build_driver_station(self.values)
         self.period_s = self.values["control_period_s"]
+        # Subscriptions run on the lane thread, timers and parameters on the executor's.
+        self.loop_lock = threading.Lock()
         self.add_on_set_parameters_callback(ros.on_set_validator(PARAMETERS, lambda *_: None))
         self.force_pub = self.create_publisher(DamperForce, "damper_force", ros.LOOP_QOS)
         self.diagnostics_pub = self.create_publisher(
             ros.DiagnosticArray, "/diagnostics", ros.DIAGNOSTICS_QOS
         )
+        lock = self.loop_lock
         self.create_subscription(
-            DamperCurrent, "damper_current_cmd", self._on_command, ros.LOOP_QOS
+            DamperCurrent, "damper_current_cmd", ros.locked(lock, self._on_command), ros.LOOP_QOS
         )
-        self.create_subscription(RigSensors, "sensors", self._on_sensors, ros.LOOP_QOS)
+        self.create_subscription(
+            RigSensors, "sensors", ros.locked(lock, self._on_sensors), ros.LOOP_QOS
+        )
         self.create_timer(
-            1.0, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            1.0,
+            ros.locked(lock, self._publish_diagnostics),
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self._message = DamperForce()
         self._message.header.frame_id = "rig"

@@ -2,22 +2,29 @@
 sensors measure and takes the damper forces back (DESIGN.md §4-§5).
 
 Wiring: /rig/damper_force → RigStation → /rig/sensors, /rig/state, /clock, /diagnostics.
+
+Threads: the damper forces arrive on the subscription lane (ros_support.SubscriptionLane);
+in lockstep the step runs there, right after its force. In realtime a stepping thread of
+its own paces the steps to absolute deadlines (RealtimeSchedule) and publishes, while the
+lane only stores each force in the zero-order-hold slot. Timers, services and parameters
+run on rclpy's executor. Everything that touches the station holds ``loop_lock``.
 """
 
 from __future__ import annotations
 
+import copy
+import gc
 import sys
+import threading
 import time
-from collections import deque
 
-import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from roller_rig_msgs.msg import DamperForce, RigSensors, RigState
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from rig_sim.rig_station import PARAMETERS, build_rig_station
+from rig_sim.rig_station import PARAMETERS, RealtimeSchedule, build_rig_station
 from rig_studies import ros_support as ros
 
 
@@ -29,7 +36,11 @@ class RigSimNode(Node):
         self.station = build_rig_station(self.values)
         self.lockstep = self.values["mode"] == "lockstep"
         self.period_s = self.values["control_period_s"]
-        self.add_on_set_parameters_callback(ros.on_set_validator(PARAMETERS, self._apply))
+
+        self.loop_lock = threading.Lock()
+        self.add_on_set_parameters_callback(
+            ros.locked(self.loop_lock, ros.on_set_validator(PARAMETERS, self._apply))
+        )
 
         self.sensors_pub = self.create_publisher(RigSensors, "sensors", ros.LOOP_QOS)
         self.state_pub = self.create_publisher(RigState, "state", ros.STATE_QOS)
@@ -37,7 +48,9 @@ class RigSimNode(Node):
         self.diagnostics_pub = self.create_publisher(
             ros.DiagnosticArray, "/diagnostics", ros.DIAGNOSTICS_QOS
         )
-        self.create_subscription(DamperForce, "damper_force", self._on_force, ros.LOOP_QOS)
+        self.create_subscription(
+            DamperForce, "damper_force", ros.locked(self.loop_lock, self._on_force), ros.LOOP_QOS
+        )
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(
@@ -46,16 +59,20 @@ class RigSimNode(Node):
         self.started = False
         self.start_wall = time.monotonic()
         self.last_progress_wall = self.start_wall
-        self.deadline_misses = 0
-        self.tick_walls: deque[float] = deque(maxlen=600_000)  # last 10 min at 1 kHz
         self.first_step_wall = time.monotonic()
-        self.worst_lateness_s = 0.0
+        self.schedule: RealtimeSchedule | None = None
+        self.scheduling = "normal"
+        self._stepper: threading.Thread | None = None
+        self._stopping = False
         self.finished = Future()  # result: the exit code; main() spins until it completes
         self._sensors_msg, self._state_msg = self._new_messages()
+        self._clock_msg = ClockMsg()
         if self.lockstep:
-            self.create_timer(0.05, self._lockstep_supervisor, clock=steady)
+            self.create_timer(
+                0.05, ros.locked(self.loop_lock, self._lockstep_supervisor), clock=steady
+            )
         else:
-            self.create_timer(0.05, self._wait_for_peers, clock=steady)
+            self.create_timer(0.05, ros.locked(self.loop_lock, self._wait_for_peers), clock=steady)
         self.get_logger().info(
             f"{self.values['vehicle']} at {self.values['speed_kmh']} km/h, "
             f"{self.values['mode']}, {len(self.station.simulator.damper_names)} MR dampers"
@@ -82,6 +99,7 @@ class RigSimNode(Node):
         if not self.started:
             if self._peers_present():
                 self.started = True
+                gc.freeze()  # start-up's objects (imports, kernels) out of the collector's way
                 self.last_progress_wall = now
                 self._publish_step()
             elif now - self.start_wall > self.values["startup_timeout_s"]:
@@ -116,26 +134,46 @@ class RigSimNode(Node):
         if self.started:
             return
         self.started = True  # realtime runs with or without peers: the fail-safe covers them
-        self.start_wall = time.monotonic()
-        self.station.start_clock(self.start_wall)
-        self._publish_step()
-        self.realtime_period_s = self.period_s / self.values["realtime_factor"]
-        self.create_timer(self.realtime_period_s, self._realtime_tick)
+        self._stepper = threading.Thread(target=self._realtime_loop, name="rig_sim_stepping")
+        self._stepper.daemon = True
+        self._stepper.start()
 
-    def _realtime_tick(self) -> None:
-        if self.finished.done():
-            return
-        now = time.monotonic()
-        if self.tick_walls:
-            # Periods that passed without a step (the timer skips them when we are late).
-            skipped = round((now - self.tick_walls[-1]) / self.realtime_period_s) - 1
-            self.deadline_misses += max(0, skipped)
-            self.worst_lateness_s = max(
-                self.worst_lateness_s, now - self.tick_walls[-1] - self.realtime_period_s
+    def _realtime_loop(self) -> None:
+        """The stepping thread: step k runs at start + k·T (T = period / realtime_factor)
+        and must be done by start + (k+1)·T; see RealtimeSchedule for the catch-up and
+        skip policy and how misses are counted."""
+        # A thread waiting for the GIL gets it after at most this long (default 5 ms),
+        # e.g. while the executor thread builds /diagnostics.
+        sys.setswitchinterval(2e-4)
+        gc.freeze()
+        self.scheduling = realtime_scheduling(self.values["realtime_priority"])
+        if self.values["realtime_priority"] and self.scheduling.startswith("normal"):
+            self.get_logger().warn(f"realtime scheduling not available: {self.scheduling}")
+        wall_period = self.period_s / self.values["realtime_factor"]
+        lock = self.loop_lock
+        with lock:
+            start = time.monotonic()
+            self.start_wall = start
+            self.schedule = RealtimeSchedule(
+                wall_period, start, self.values["realtime_max_catch_up"]
             )
-        self.tick_walls.append(now)
-        self.station.tick(now)
-        self._after_step()
+            self.station.start_clock(start)
+            self._publish_step()
+        schedule = self.schedule
+        try:
+            while not self._stopping and not self.finished.done():
+                delay = schedule.next_start_s() - time.monotonic()
+                if delay > 0.0:
+                    time.sleep(delay)
+                with lock:
+                    if self._stopping or self.finished.done():
+                        break
+                    started = time.monotonic()
+                    self.station.tick(started)
+                    self._after_step(schedule, started)
+        except Exception as error:  # noqa: BLE001 - ends the run, re-raised by main()
+            if not self.finished.done() and self.context.ok():
+                self.finished.set_exception(error)
 
     def timing_summary(self) -> str:
         """One line on loop timing, printed at the end of a run (bench/bench_ros.py reads it)."""
@@ -143,23 +181,17 @@ class RigSimNode(Node):
         steps = self.station.step_index
         if self.lockstep:
             return f"lockstep: {steps} steps in {wall:.3f} s = {steps / wall:.1f} steps/s"
-        errors_ms = np.abs(np.diff(np.asarray(self.tick_walls)) - self.realtime_period_s) * 1e3
-        p50, p99, worst = np.percentile(errors_ms, [50, 99, 100]) if errors_ms.size else (0, 0, 0)
-        return (
-            f"realtime: {steps} steps at {1 / self.period_s:.0f} Hz, deadline misses "
-            f"{self.deadline_misses} ({100 * self.deadline_misses / max(steps, 1):.3f} %), "
-            f"period error p50 {p50:.3f} ms p99 {p99:.3f} ms max {worst:.3f} ms"
-        )
+        return self.schedule.summary(1 / self.period_s) if self.schedule else "realtime: no steps"
 
     # ------------------------------------------------------------------ publishing
-    def _after_step(self) -> None:
+    def _after_step(self, schedule: RealtimeSchedule | None = None, started_s=0.0) -> None:
         max_steps = self.values["max_steps"]
+        self._publish_step()
+        if schedule is not None:
+            schedule.record(started_s, time.monotonic())
         if max_steps and self.station.step_index >= max_steps:
-            self._publish_step()
             self.get_logger().info(self.timing_summary())
             self.finished.set_result(0)
-            return
-        self._publish_step()
 
     def _new_messages(self) -> tuple[RigSensors, RigState]:
         reading = self.station.reading
@@ -178,25 +210,30 @@ class RigSimNode(Node):
         return sensors, state
 
     def _publish_step(self) -> None:
+        """Sensors first (the peers' answer waits for it), then /clock and /rig/state."""
         reading = self.station.reading
-        if reading.step_index == 0:
+        k = reading.step_index
+        if k == 0:
             self.first_step_wall = time.monotonic()
-        stamp = _stamp(reading.step_index, self.period_s)
+        stamp = _stamp(k, self.period_s)
         sensors = self._sensors_msg
         sensors.header.stamp.sec, sensors.header.stamp.nanosec = stamp
-        sensors.step_index = reading.step_index
+        sensors.step_index = k
         sensors.roller_speed = reading.roller_speed_mps
         sensors.bogie_frame_lateral_accel = ros.to_float_array(reading.bogie_frame_lateral_accel)
         sensors.carbody_lateral_accel = ros.to_float_array(reading.carbody_lateral_accel)
         sensors.damper_stroke = ros.to_float_array(reading.damper_stroke)
         sensors.damper_stroke_rate = ros.to_float_array(reading.damper_stroke_rate)
-        clock = ClockMsg()
-        clock.clock.sec, clock.clock.nanosec = stamp
-        self.clock_pub.publish(clock)
-        every = self.values["state_publish_every"]
-        if every and reading.step_index % every == 0:
-            self.state_pub.publish(self._fill_state(stamp))
         self.sensors_pub.publish(sensors)
+        every = self.values["clock_publish_every"]
+        if k % every == 0:
+            clock = self._clock_msg
+            clock.clock.sec, clock.clock.nanosec = stamp
+            self.clock_pub.publish(clock)
+        every = self.values["state_publish_every"]
+        # Nobody matched: the volatile sample would reach no one, skip building it.
+        if every and k % every == 0 and self.state_pub.get_subscription_count():
+            self.state_pub.publish(self._fill_state(stamp))
 
     def _fill_state(self, stamp: tuple[int, int]) -> RigState:
         snapshot = self.station.simulator.state()
@@ -213,13 +250,28 @@ class RigSimNode(Node):
         state.damper_force = ros.to_float_array(self.station.applied_force_n)
         return state
 
+    # ------------------------------------------------------------------ lifecycle
+    def destroy_node(self) -> None:
+        self._stopping = True
+        if self._stepper is not None and self._stepper is not threading.current_thread():
+            self._stepper.join(timeout=5.0)
+        super().destroy_node()
+
     # ------------------------------------------------------------------ health
     def _fail(self, why: str) -> None:
+        """(with ``loop_lock`` held) ERROR on /diagnostics, then end the run with exit code 1."""
         self.get_logger().error(why)
-        self._publish_diagnostics(error=why)
+        self._send_diagnostics(*self._diagnostics_snapshot(error=why))
         self.finished.set_result(1)
 
-    def _publish_diagnostics(self, error: str = "") -> None:
+    def _publish_diagnostics(self) -> None:
+        """The diagnostics timer: values under the lock, the hunting check and the message
+        outside it, so a realtime step never waits for them."""
+        with self.loop_lock:
+            snapshot = self._diagnostics_snapshot()
+        self._send_diagnostics(*snapshot)
+
+    def _diagnostics_snapshot(self, error: str = ""):
         station = self.station
         level, message = ros.OK, "running"
         if error:
@@ -233,6 +285,7 @@ class RigSimNode(Node):
             level, message = ros.WARN, "waiting for damper_ctrl and current_driver"
         elif station.counters.rejected_total:
             level, message = ros.WARN, f"rejected {station.counters.rejected_total} force messages"
+        schedule = self.schedule
         values = {
             "mode": self.values["mode"],
             "step_index": station.step_index,
@@ -240,17 +293,23 @@ class RigSimNode(Node):
             "speed_kmh": f"{station.simulator.speed_mps * 3.6:.3f}",
             "fail_safe_active": station.fail_safe_active,
             "fail_safe_entries": station.fail_safe_entries,
-            "deadline_misses": self.deadline_misses,
-            "worst_lateness_ms": f"{self.worst_lateness_s * 1e3:.3f}",
+            "deadline_misses": schedule.misses if schedule else 0,
+            "skipped_periods": schedule.skipped if schedule else 0,
+            "worst_lateness_ms": f"{schedule.worst_lateness_s * 1e3 if schedule else 0.0:.3f}",
+            "scheduling": self.scheduling,
         }
         values.update({f"force_{k}": v for k, v in station.counters.as_dict().items()})
+        hunting = copy.deepcopy(station.hunting)  # checked outside the lock
+        return level, message, values, hunting, station.simulator.speed_mps
+
+    def _send_diagnostics(self, level, message, values, hunting_monitor, speed_mps) -> None:
         statuses = [
             ros.diagnostic_status(
                 "rig_sim: loop", self.get_fully_qualified_name(), level, message, values
             )
         ]
-        hunting = station.hunting_status()
-        if hunting is not None:
+        if hunting_monitor is not None:
+            hunting = hunting_monitor.check(speed_mps)
             h_level = ros.ERROR if hunting.alarm else ros.OK
             h_message = (
                 "HUNTING: bogie-frame lateral acceleration above the EN 14363 limit"
@@ -274,6 +333,26 @@ class RigSimNode(Node):
                 )
             )
         self.diagnostics_pub.publish(ros.diagnostic_array(self, statuses))
+
+
+def realtime_scheduling(priority: int) -> str:
+    """(in the stepping thread) SCHED_FIFO at ``priority`` for every thread of this process
+    (the lane and DDS's receive threads carry the forces in and hold the GIL the stepping
+    thread needs) and ``priority + 1`` for the calling stepping thread, as ros2_control's
+    controller manager does; returns what was set (``normal: reason`` where the OS refuses).
+    """
+    import os
+
+    if priority <= 0:
+        return "normal (realtime_priority 0)"
+    try:
+        me = threading.get_native_id()
+        for tid in os.listdir("/proc/self/task"):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
+        os.sched_setscheduler(me, os.SCHED_FIFO, os.sched_param(priority + 1))
+    except (OSError, AttributeError) as error:
+        return f"normal: {error}"
+    return f"SCHED_FIFO {priority}"
 
 
 def _stamp(step_index: int, period_s: float) -> tuple[int, int]:

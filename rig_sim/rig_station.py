@@ -11,6 +11,9 @@
 
 from __future__ import annotations
 
+import math
+from collections import deque
+
 import numpy as np
 
 from damper_ctrl.mr_damper import MRDamperBank
@@ -113,6 +116,79 @@ class RigStation:
 
     def hunting_status(self) -> HuntingStatus | None:
         return None if self.hunting is None else self.hunting.check(self.simulator.speed_mps)
+
+
+class RealtimeSchedule:
+    """Absolute-deadline pacing of realtime steps, and an honest count of the misses.
+
+    Step slot j (j = 1, 2, ...; slot 0 publishes the initial reading at ``start_s``) is
+    due at ``start_s + j·T`` and must be done (stepped and published) by
+    ``start_s + (j+1)·T``; a step that finishes later is a deadline miss. A late step
+    does not move the schedule: the following steps run back to back until they are on
+    time again (catch-up), so simulated time stays locked to the wall clock. When more
+    than ``max_catch_up`` whole periods are already overdue, the schedule skips them
+    instead: each skipped period counts as a miss and as ``skipped``, and from then on
+    simulated time trails the wall clock by the skipped periods.
+
+    Period error, as before: |interval between consecutive step starts - T|; lateness:
+    step start - its due time; duration: step start to published. All kept for the last
+    ``keep`` steps.
+    """
+
+    def __init__(
+        self, period_s: float, start_s: float, max_catch_up: int = 10, keep: int = 600_000
+    ) -> None:
+        self.period_s = period_s
+        self.start_s = start_s
+        self.max_catch_up = max_catch_up
+        self.slot = 1
+        self.steps = 0
+        self.misses = 0
+        self.skipped = 0
+        self.worst_lateness_s = 0.0
+        self.starts: deque[float] = deque(maxlen=keep)
+        self.lateness: deque[float] = deque(maxlen=keep)
+        self.durations: deque[float] = deque(maxlen=keep)
+
+    def next_start_s(self) -> float:
+        return self.start_s + self.slot * self.period_s
+
+    def record(self, started_s: float, finished_s: float) -> None:
+        """The step of the current slot ran from ``started_s`` to ``finished_s``."""
+        due = self.start_s + self.slot * self.period_s
+        if finished_s > due + self.period_s:
+            self.misses += 1
+        lateness = started_s - due
+        self.worst_lateness_s = max(self.worst_lateness_s, lateness)
+        self.starts.append(started_s)
+        self.lateness.append(lateness)
+        self.durations.append(finished_s - started_s)
+        self.steps += 1
+        self.slot += 1
+        # Slots whose due time has passed by whole periods (the current one excluded).
+        overdue = math.floor((finished_s - self.start_s) / self.period_s) - self.slot
+        if overdue > self.max_catch_up:
+            self.slot += overdue
+            self.misses += overdue
+            self.skipped += overdue
+
+    def summary(self, rate_hz: float) -> str:
+        """One line: misses, skipped periods, period error and lateness percentiles."""
+        starts = np.asarray(self.starts)
+        errors_ms = np.abs(np.diff(starts) - self.period_s) * 1e3
+        late_ms = np.asarray(self.lateness) * 1e3
+        p50, p99, worst = np.percentile(errors_ms, [50, 99, 100]) if errors_ms.size else (0, 0, 0)
+        l99, lmax = np.percentile(late_ms, [99, 100]) if late_ms.size else (0, 0)
+        took_ms = np.asarray(self.durations) * 1e3
+        d50, d99 = np.percentile(took_ms, [50, 99]) if took_ms.size else (0, 0)
+        return (
+            f"realtime: {self.steps} steps at {rate_hz:.0f} Hz, deadline misses "
+            f"{self.misses} ({100 * self.misses / max(self.steps + self.skipped, 1):.3f} %), "
+            "skipped periods "
+            f"{self.skipped}, period error p50 {p50:.3f} ms p99 {p99:.3f} ms max {worst:.3f} ms"
+            f", lateness p99 {l99:.3f} ms max {lmax:.3f} ms, step+publish p50 {d50:.3f} ms "
+            f"p99 {d99:.3f} ms"
+        )
 
 
 # ---------------------------------------------------------------- parameters and builder
@@ -250,9 +326,38 @@ PARAMETERS = (
         maximum=100.0,
     ),
     _spec(
+        "realtime_max_catch_up",
+        10,
+        "realtime: overdue periods the stepping thread catches up on back to back; beyond "
+        "that it skips them (each skipped period counts as a deadline miss)",
+        minimum=0,
+        maximum=100000,
+    ),
+    _spec(
+        "realtime_priority",
+        0,
+        "realtime: SCHED_FIFO priority of rig_sim's threads (stepping thread +1), e.g. 50 "
+        "on a machine of its own; 0: normal scheduling (the default: on a shared machine "
+        "FIFO rig_sim starves its own peers); without the privilege rig_sim warns",
+        minimum=0,
+        maximum=98,
+    ),
+    _spec(
         "max_steps", 0, "stop after this many steps and exit 0 (0: run until stopped)", minimum=0
     ),
-    _spec("state_publish_every", 1, "publish /rig/state every N steps (0: never)", minimum=0),
+    _spec(
+        "state_publish_every",
+        1,
+        "publish /rig/state every N steps (0: never); skipped while nobody subscribes",
+        minimum=0,
+    ),
+    _spec(
+        "clock_publish_every",
+        1,
+        "publish /clock (k·control_period_s) every N steps; between them the peers' sim "
+        "time holds the last value",
+        minimum=1,
+    ),
     _spec(
         "sensors_subscribers",
         2,

@@ -54,9 +54,9 @@ def run_in_process(
     drained=None,
     drain_timeout_s: float = 10.0,
 ) -> int:
-    """Spin the three nodes (and ``extra_nodes``, e.g. a recorder) on one executor until
-    rig_sim finishes, then until ``drained()`` is true (at most ``drain_timeout_s``);
-    returns rig_sim's exit code."""
+    """Spin the three nodes (and ``extra_nodes``, e.g. a recorder) on one executor (and one
+    subscription lane, ros_support.spin_nodes) until rig_sim finishes, then until
+    ``drained()`` is true (at most ``drain_timeout_s``); returns rig_sim's exit code."""
     from rclpy.parameter import Parameter
 
     from damper_ctrl.controller_node import DamperCtrlNode
@@ -73,19 +73,16 @@ def run_in_process(
         DamperCtrlNode(parameter_overrides=overrides("damper_ctrl"), **options),
         RigSimNode(parameter_overrides=overrides("rig_sim"), **options),
     ]
-    executor = ros.make_executor(context)
     rig = nodes[-1]
-    for node in (*nodes, *extra_nodes):
-        executor.add_node(node)
     try:
-        executor.spin_until_future_complete(rig.finished)
-        deadline = time.monotonic() + drain_timeout_s
-        while drained is not None and not drained() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
-        return rig.finished.result() if rig.finished.done() else 0
+        return ros.spin_nodes(
+            [*nodes, *extra_nodes],
+            rig.context,
+            rig.finished,
+            drained=drained,
+            drain_timeout_s=drain_timeout_s,
+        )
     finally:
-        for node in (*nodes, *extra_nodes):
-            executor.remove_node(node)
         for node in nodes:
             node.destroy_node()
 

@@ -128,17 +128,163 @@ def diagnostic_array(node: Node, statuses: list[DiagnosticStatus]) -> Diagnostic
 OK, WARN, ERROR = DiagnosticStatus.OK[0], DiagnosticStatus.WARN[0], DiagnosticStatus.ERROR[0]
 
 
-def make_executor(context=None):
-    """The executor every node spins on: rclpy's SingleThreadedExecutor (callbacks one at a
-    time, in arrival order).
+EXECUTORS = ("lane", "rclpy")
+
+
+def executor_kind() -> str:
+    """Which executor the nodes (and bench/ros_relay.py, the raw floor) spin on:
+    ``RIG_EXECUTOR=lane`` (default) or ``RIG_EXECUTOR=rclpy`` (rclpy's own, for comparison)."""
+    import os
+
+    kind = os.environ.get("RIG_EXECUTOR", "lane") or "lane"
+    if kind not in EXECUTORS:
+        raise ValueError(f"RIG_EXECUTOR={kind!r}: one of {', '.join(EXECUTORS)}")
+    return kind
+
+
+def make_executor(context=None, *, skip_subscriptions: bool = False):
+    """rclpy's SingleThreadedExecutor (callbacks one at a time, in arrival order); with
+    ``skip_subscriptions`` it leaves the subscriptions to a :class:`SubscriptionLane`.
 
     Not the EventsExecutor of rclpy.experimental, although its per-callback overhead is
     lower: in the Jazzy wheels (rclpy 7.1) it neither returns on Ctrl-C nor lets an
     exception or a completed Future end spin promptly, so a node could not stop cleanly.
     """
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.subscription import Subscription
 
-    return SingleThreadedExecutor(context=context)
+    if not skip_subscriptions:
+        return SingleThreadedExecutor(context=context)
+
+    class ServiceExecutor(SingleThreadedExecutor):
+        """Timers, services, clients, guard conditions and QoS events; no subscriptions."""
+
+        def can_execute(self, entity) -> bool:
+            if isinstance(entity, Subscription) or getattr(entity, "in_lane", False):
+                return False
+            return super().can_execute(entity)
+
+    return ServiceExecutor(context=context)
+
+
+class SubscriptionLane:
+    """The nodes' subscriptions, taken on a thread of their own with a lean wait set.
+
+    rclpy's executor rebuilds its whole wait set (every service, timer, QoS event of the
+    node) in Python for each callback and wakes itself once more after each one; at
+    1 kHz that is most of a node's CPU time. The lane waits only on the subscriptions
+    (rebuilt when the node's list changes, e.g. a /clock subscription after
+    ``use_sim_time`` is set), takes every queued message and calls the callback
+    directly: oldest first, one message per subscription per round, so a busy topic
+    cannot starve another (a backlog of sensor readings must not hold commands back).
+    Everything else stays on rclpy's executor (``make_executor(skip_subscriptions=True)``)
+    in the spinning thread.
+
+    Callbacks therefore run on another thread than timers and services: a node whose
+    callbacks share state guards them with a lock (see :func:`locked`). An exception in
+    a callback stops the lane, goes to ``on_error`` and is re-raised by :meth:`stop`.
+    """
+
+    def __init__(self, nodes, context, on_error=None) -> None:
+        import threading
+
+        from rclpy.guard_condition import GuardCondition
+
+        self.nodes = list(nodes)
+        self.context = context
+        self.on_error = on_error
+        self.error: BaseException | None = None
+        self._stop = False
+        self._wake = GuardCondition(None, None, context=context)
+        self._thread = threading.Thread(target=self._run, name="subscription_lane", daemon=True)
+
+    def start(self) -> SubscriptionLane:
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop and join the lane; re-raise a callback's exception."""
+        import contextlib
+
+        self._stop = True
+        with contextlib.suppress(Exception):  # the context may already be shut down
+            self._wake.trigger()
+        self._thread.join(timeout=5.0)
+        self._wake.destroy()
+        if self.error is not None:
+            raise self.error
+
+    def _subscriptions(self) -> list:
+        return [sub for node in self.nodes for sub in node.subscriptions]
+
+    def _run(self) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        context = self.context
+        subs: list = []
+        wait_set = None
+        handles: list = []
+        events: list = []
+        try:
+            while not self._stop and context.ok():
+                current = self._subscriptions()
+                if current != subs or wait_set is None:
+                    subs = current
+                    # A subscription's QoS events wait here too: while another thread's
+                    # wait set holds them, the reader's data wake-ups reach this one late
+                    # (milliseconds, measured with rmw_fastrtps in the Jazzy wheels).
+                    events = [handler for sub in subs for handler in sub.event_handlers]
+                    for handler in events:
+                        handler.in_lane = True
+                    with context.handle:
+                        wait_set = _rclpy.WaitSet(
+                            len(subs), 1, 0, 0, 0, len(events), context.handle
+                        )
+                    handles = [
+                        (sub.handle, sub.msg_type, sub.raw, sub.callback, _with_info(sub))
+                        for sub in subs
+                    ]
+                wait_set.clear_entities()
+                for handle, *_ in handles:
+                    wait_set.add_subscription(handle)
+                for handler in events:
+                    handler.add_to_wait_set(wait_set)
+                wait_set.add_guard_condition(self._wake.handle)
+                wait_set.wait(100_000_000)  # 0.1 s: also notice new subscriptions, shutdown
+                if self._stop:
+                    break
+                ready = wait_set.get_ready_entities("subscription")
+                pending = [entry for entry in handles if entry[0].pointer in ready]
+                while pending:  # one message per subscription per round, oldest first
+                    for entry in tuple(pending):
+                        handle, msg_type, raw, callback, with_info = entry
+                        with handle:
+                            taken = handle.take_message(msg_type, raw)
+                        if taken is None:
+                            pending.remove(entry)
+                        elif with_info:
+                            callback(*taken)
+                        else:
+                            callback(taken[0])
+                for handler in events:
+                    if handler.is_ready(wait_set):
+                        data = handler.take_data()
+                        if data:
+                            _run_to_end(handler.execute(data))
+        except BaseException as error:  # noqa: BLE001 - handed to the spinning thread
+            if not self._stop and context.ok():
+                self.error = error
+                if self.on_error is not None:
+                    self.on_error(error)
+
+
+def _run_to_end(coroutine) -> None:
+    """Run a coroutine that never really suspends (an event handler's execute)."""
+    try:
+        while True:
+            coroutine.send(None)
+    except StopIteration:
+        pass
 
 
 def default_to_localhost() -> None:
@@ -149,16 +295,68 @@ def default_to_localhost() -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
+def _with_info(subscription) -> bool:
+    from rclpy.subscription import Subscription
+
+    return subscription._callback_type is not Subscription.CallbackType.MessageOnly
+
+
 def spin_node(node, finished=None) -> int:
     """Spin ``node`` until ``finished`` (a Future whose result is the exit code) completes
     or the context shuts down (Ctrl-C); returns the exit code."""
+    return spin_nodes([node], node.context, finished)
+
+
+def spin_nodes(nodes, context, finished=None, drained=None, drain_timeout_s: float = 10.0) -> int:
+    """Spin ``nodes`` on the executor ``RIG_EXECUTOR`` names (:func:`executor_kind`) until
+    ``finished`` completes or the context shuts down, then on until ``drained()`` is true
+    (at most ``drain_timeout_s``); returns ``finished``'s result (0 if it never completed).
+    """
+    import time
+
     from rclpy.task import Future
 
     finished = finished if finished is not None else Future()
-    executor = make_executor(node.context)
-    executor.add_node(node)
-    executor.spin_until_future_complete(finished)
+    lane = None
+    if executor_kind() == "lane":
+        executor = make_executor(context, skip_subscriptions=True)
+
+        def failed(error: BaseException) -> None:
+            if not finished.done():
+                finished.set_exception(error)
+
+        lane = SubscriptionLane(nodes, context, on_error=failed)
+    else:
+        executor = make_executor(context)
+    for node in nodes:
+        executor.add_node(node)
+    finished.add_done_callback(lambda _: executor.wake())
+    try:
+        if lane is not None:
+            lane.start()
+        while context.ok() and not finished.done():
+            executor.spin_once(timeout_sec=0.2)
+        deadline = time.monotonic() + drain_timeout_s
+        while drained is not None and not drained() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        if lane is not None:
+            lane.stop()
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
     return finished.result() if finished.done() else 0
+
+
+def locked(lock, callback):
+    """``callback`` run while holding ``lock``: a node's subscription, timer and parameter
+    callbacks share its state across the lane, the executor and a stepping thread."""
+
+    def run(*args):
+        with lock:
+            return callback(*args)
+
+    return run
 
 
 def run_node(make_node, name: str, args: list[str] | None = None) -> int:

@@ -155,6 +155,12 @@ def test_controller_death_drives_current_to_zero_and_driver_death_triggers_fail_
         trip = max(k for k, current in by_step.items() if current > 0.99 * peak)  # last held
         # (the watcher itself trails the loop by up to a few hundred ms of steps)
         assert killed_at - 5 <= trip <= killed_at + 300, (killed_at, trip)
+        watcher.spin_until(
+            lambda: watcher.forces[-1].answers_step_index > trip + 150,
+            30,
+            "driver steps 10 tau after the trip",
+        )
+        by_step = {f.answers_step_index: max(f.coil_current) for f in watcher.forces}
         # 5 tau = 50 steps would leave 0.7 %; in realtime the driver's steps can bunch up,
         # so allow 10 tau of steps for the 1 % bound.
         after = [by_step[k] for k in by_step if k >= trip + 100]
