@@ -1,13 +1,19 @@
 """ROS loop benchmarks (issues 5 and 8), each with its baseline measured in the same run.
 
-    python -m bench.bench_ros [--steps 2000] [--duration 60] [--skip-realtime]
+    python -m bench.bench_ros [--steps 3000] [--repeats 3] [--duration 60] [--skip-realtime]
 
 1. Lock-step: steps per second of the three-process loop (the installed executables,
-   default vehicle, four MR dampers), beside the raw rclpy floor: three relay processes
-   passing the same message types over the same three hops with the same QoS and
-   executor. The ratio says what our code adds to what rclpy itself costs.
+   default vehicle, four MR dampers, default parameters: nobody subscribes /rig/state),
+   beside the raw rclpy floor: three relay processes passing the same message types over
+   the same three hops with the same QoS and the same executor. The ratio says what our
+   code adds to what rclpy itself costs. Floor and loop alternate ``--repeats`` times;
+   the medians are reported. Both run on the nodes' executor (the subscription lane,
+   ``RIG_EXECUTOR=lane``) and, once, both on rclpy's SingleThreadedExecutor
+   (``RIG_EXECUTOR=rclpy``) for comparison.
 2. Real time at 500 Hz and 1 kHz: deadline misses and period error (p50/p99/max) of
-   rig_sim's own ticks over ``--duration`` seconds, with the controller and driver up.
+   rig_sim's own steps over ``--duration`` seconds, with the controller and driver up;
+   beside the machine's pacing floor: a bare thread with the same scheduling (rig_sim's
+   default, normal) and the same RealtimeSchedule, doing nothing but wake on time.
 Every participant uses its own ROS_DOMAIN_ID and loopback-only discovery.
 """
 
@@ -28,17 +34,21 @@ from rig_studies.ros_domains import release_domain_id, reserve_domain_id
 NODES = ("rig_sim", "damper_ctrl", "current_driver")
 
 
-def _env(domain_id: int) -> dict[str, str]:
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _env(domain_id: int, executor: str = "lane") -> dict[str, str]:
     env = dict(
         os.environ,
         ROS_DOMAIN_ID=str(domain_id),
         ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
         PYTHONUNBUFFERED="1",
+        RIG_EXECUTOR=executor,
     )
     return env
 
 
-def raw_floor(steps: int) -> float:
+def raw_floor(steps: int, executor: str = "lane") -> float:
     """Round trips per second of three bare relays over the loop's three hops."""
     domain_id = reserve_domain_id(150, 200)
     ring = [
@@ -46,9 +56,9 @@ def raw_floor(steps: int) -> float:
         ("DamperCurrent", "/b/cmd", "DamperForce", "/b/force"),
     ]
     try:
-        env = _env(domain_id)
+        env = _env(domain_id, executor)
         relays = [
-            subprocess.Popen([sys.executable, "-m", "bench.ros_relay", *hop], env=env)
+            subprocess.Popen([sys.executable, "-m", "bench.ros_relay", *hop], env=env, cwd=REPO)
             for hop in ring
         ]
         origin = subprocess.run(
@@ -64,6 +74,7 @@ def raw_floor(steps: int) -> float:
                 str(steps),
             ],
             env=env,
+            cwd=REPO,
             capture_output=True,
             text=True,
             timeout=600,
@@ -79,7 +90,7 @@ def raw_floor(steps: int) -> float:
     return float(match.group(1))
 
 
-def run_loop(overrides: dict, timeout_s: float) -> str:
+def run_loop(overrides: dict, timeout_s: float, executor: str = "lane") -> str:
     """Run the three installed executables until rig_sim's max_steps; its timing line."""
     from ament_index_python.packages import get_package_prefix
 
@@ -90,7 +101,7 @@ def run_loop(overrides: dict, timeout_s: float) -> str:
     with tempfile.TemporaryDirectory() as workdir:
         params = write_parameter_file(values, Path(workdir) / "bench.yaml")
         args = ["--ros-args", "-r", "__ns:=/rig", "--params-file", str(params)]
-        env = _env(domain_id)
+        env = _env(domain_id, executor)
         peers = [subprocess.Popen([str(lib / n), *args], env=env) for n in NODES[1:]]
         try:
             rig = subprocess.run(
@@ -120,62 +131,127 @@ def run_loop(overrides: dict, timeout_s: float) -> str:
     return line.split("]: ", 1)[-1]
 
 
+def pacing_floor(rate_hz: float, duration_s: float, priority: int) -> str:
+    """The machine's own real-time floor: a bare thread (no ROS, no physics) with rig_sim's
+    scheduling, paced and counted by the same RealtimeSchedule (in a fresh process)."""
+    code = (
+        "import sys, time\n"
+        "from rig_sim.rig_station import RealtimeSchedule\n"
+        "from rig_sim.rig_sim_node import realtime_scheduling\n"
+        f"print(realtime_scheduling({priority}))\n"
+        f"period, n = {1.0 / rate_hz!r}, {int(duration_s * rate_hz)}\n"
+        "start = time.monotonic()\n"
+        "s = RealtimeSchedule(period, start)\n"
+        "while s.steps < n:\n"
+        "    delay = s.next_start_s() - time.monotonic()\n"
+        "    if delay > 0.0:\n"
+        "        time.sleep(delay)\n"
+        "    t = time.monotonic()\n"
+        "    s.record(t, time.monotonic())\n"
+        f"print(s.summary({rate_hz!r}))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=duration_s * 3 + 60,
+    )
+    line = next((ln for ln in out.stdout.splitlines() if ln.startswith("realtime:")), None)
+    if line is None:
+        raise RuntimeError(f"pacing floor failed: {out.stdout} {out.stderr[-2000:]}")
+    return line
+
+
+def _lockstep_rate(steps: int, executor: str) -> float:
+    line = run_loop({"rig_sim": {"max_steps": steps}}, timeout_s=600, executor=executor)
+    return float(re.search(r"= ([\d.]+) steps/s", line).group(1))
+
+
+def _median(values: list[float]) -> float:
+    ordered = sorted(values)
+    return ordered[len(ordered) // 2]
+
+
+def _realtime_rows(rate_hz: int, line: str, floor: str, duration_s: float) -> list:
+    def parse(text: str):
+        misses = re.search(r"deadline misses (\d+) \(([\d.]+) %\)", text)
+        errors = re.search(r"p50 ([\d.]+) ms p99 ([\d.]+) ms max ([\d.]+) ms", text)
+        return misses, errors
+
+    (misses, errors), (f_misses, f_errors) = parse(line), parse(floor)
+    return [
+        (
+            f"ROS real time {rate_hz} Hz, {duration_s:.0f} s: deadline misses",
+            f"{misses.group(1)} ({misses.group(2)} %)",
+            f"target < 0.1 %; machine pacing floor {f_misses.group(1)} ({f_misses.group(2)} %)",
+        ),
+        (
+            f"ROS real time {rate_hz} Hz: period error p50 / p99 / max [ms]",
+            f"{errors.group(1)} / {errors.group(2)} / {errors.group(3)}",
+            f"period {1e3 / rate_hz:.0f} ms; machine pacing floor {f_errors.group(1)} / "
+            f"{f_errors.group(2)} / {f_errors.group(3)}",
+        ),
+    ]
+
+
 def measure(
-    steps: int = 2000, duration_s: float = 60.0, realtime: bool = True
+    steps: int = 3000, duration_s: float = 60.0, realtime: bool = True, repeats: int = 3
 ) -> list[tuple[str, str, str]]:
     """Rows (figure, value, baseline measured in the same run) for the README table."""
-    floor = raw_floor(steps)
-    line = run_loop({"rig_sim": {"max_steps": steps, "state_publish_every": 1}}, timeout_s=600)
-    ours = float(re.search(r"= ([\d.]+) steps/s", line).group(1))
+    floors, ours = [], []
+    for _ in range(repeats):  # alternate, so a load change hits both alike
+        floors.append(raw_floor(steps, "lane"))
+        ours.append(_lockstep_rate(steps, "lane"))
+    floor, rate = _median(floors), _median(ours)
+    ratios = [o / f for o, f in zip(ours, floors, strict=True)]
+    rclpy_floor, rclpy_rate = raw_floor(steps, "rclpy"), _lockstep_rate(steps, "rclpy")
     rows = [
         (
             "ROS lock-step loop, 3 processes [steps/s]",
-            f"{ours:.0f}",
-            f"{floor:.0f} raw rclpy relay floor, same hops (ratio {ours / floor:.2f}, "
-            "target >= 0.6)",
-        )
+            f"{rate:.0f}",
+            f"{floor:.0f} raw rclpy relay floor, same hops and executor (ratio "
+            f"{rate / floor:.2f}, target >= 0.6; medians of {repeats}, ratios "
+            f"{min(ratios):.2f}-{max(ratios):.2f})",
+        ),
+        (
+            "same, both on rclpy's SingleThreadedExecutor [steps/s]",
+            f"{rclpy_rate:.0f}",
+            f"{rclpy_floor:.0f} floor (ratio {rclpy_rate / rclpy_floor:.2f})",
+        ),
     ]
     if realtime:
+        priority = 0  # rig_sim's default (config/rig.yaml): normal scheduling
         for rate_hz in (500, 1000):
             period = 1.0 / rate_hz
+            floor_line = pacing_floor(rate_hz, duration_s, priority)
             line = run_loop(
                 {
                     "rig_sim": {
                         "mode": "realtime",
                         "control_period_s": period,
                         "max_steps": int(duration_s * rate_hz),
+                        "realtime_priority": priority,
                     },
                     "damper_ctrl": {"control_period_s": period},
                     "current_driver": {"control_period_s": period},
                 },
                 timeout_s=duration_s * 3 + 120,
             )
-            misses = re.search(r"deadline misses (\d+) \(([\d.]+) %\)", line)
-            errors = re.search(r"p50 ([\d.]+) ms p99 ([\d.]+) ms max ([\d.]+) ms", line)
-            rows.append(
-                (
-                    f"ROS real time {rate_hz} Hz, {duration_s:.0f} s: deadline misses",
-                    f"{misses.group(1)} ({misses.group(2)} %)",
-                    "target < 0.1 %",
-                )
-            )
-            rows.append(
-                (
-                    f"ROS real time {rate_hz} Hz: period error p50 / p99 / max [ms]",
-                    f"{errors.group(1)} / {errors.group(2)} / {errors.group(3)}",
-                    f"period {period * 1e3:.0f} ms",
-                )
-            )
+            print(f"  ({line})\n  (pacing floor: {floor_line})", flush=True)
+            rows += _realtime_rows(rate_hz, line, floor_line, duration_s)
     return rows
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--steps", type=int, default=2000, help="lock-step steps")
+    parser.add_argument("--steps", type=int, default=3000, help="lock-step steps")
+    parser.add_argument("--repeats", type=int, default=3, help="lock-step floor/loop pairs")
     parser.add_argument("--duration", type=float, default=60.0, help="real-time run [s]")
     parser.add_argument("--skip-realtime", action="store_true")
     args = parser.parse_args(argv)
-    for figure, value, baseline in measure(args.steps, args.duration, not args.skip_realtime):
+    rows = measure(args.steps, args.duration, not args.skip_realtime, args.repeats)
+    for figure, value, baseline in rows:
         print(f"  {figure}: {value}   (baseline: {baseline})")
     return 0
 
