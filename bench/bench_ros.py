@@ -13,7 +13,8 @@
 2. Real time at 500 Hz and 1 kHz: deadline misses and period error (p50/p99/max) of
    rig_sim's own steps over ``--duration`` seconds, with the controller and driver up;
    beside the machine's pacing floor: a bare thread with the same scheduling (rig_sim's
-   default, normal) and the same RealtimeSchedule, doing nothing but wake on time.
+   default, SCHED_FIFO where permitted) and the same RealtimeSchedule, doing nothing but
+   wake on time.
 Every participant uses its own ROS_DOMAIN_ID and loopback-only discovery.
 """
 
@@ -221,7 +222,7 @@ def measure(
         ),
     ]
     if realtime:
-        priority = 0  # rig_sim's default (config/rig.yaml): normal scheduling
+        priority = 50  # rig_sim's default (config/rig.yaml): SCHED_FIFO where permitted
         for rate_hz in (500, 1000):
             period = 1.0 / rate_hz
             floor_line = pacing_floor(rate_hz, duration_s, priority)

@@ -335,10 +335,10 @@ PARAMETERS = (
     ),
     _spec(
         "realtime_priority",
-        0,
-        "realtime: SCHED_FIFO priority of rig_sim's threads (stepping thread +1), e.g. 50 "
-        "on a machine of its own; 0: normal scheduling (the default: on a shared machine "
-        "FIFO rig_sim starves its own peers); without the privilege rig_sim warns",
+        50,
+        "realtime: SCHED_FIFO priority of rig_sim's threads (stepping thread +1), as "
+        "ros2_control does; 0: normal scheduling (a busy machine then misses many more "
+        "deadlines); without the privilege rig_sim warns and runs normally",
         minimum=0,
         maximum=98,
     ),
