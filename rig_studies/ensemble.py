@@ -624,8 +624,8 @@ def run_ensemble(
     """Run independent direct runs, one per override set, and return their results in order.
 
     ``workers=1``: in this process; ``None``: one process per core (``os.cpu_count()``),
-    runs split into contiguous chunks. Each run is deterministic, so results do not depend
-    on ``workers``.
+    runs split into contiguous chunks of up to ``BATCH_RUNS``. Each run is deterministic,
+    so results do not depend on ``workers``.
     """
     sets = list(parameter_sets)
     n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
@@ -634,9 +634,11 @@ def run_ensemble(
     if n_workers == 1 or len(sets) <= 1:
         return _run_chunk((sets, n_steps, record_every, parameter_file))
     n_workers = min(n_workers, len(sets))
-    bounds = np.linspace(0, len(sets), n_workers + 1).round().astype(int)
-    chunks = [(sets[a:b], n_steps, record_every, parameter_file)
-              for a, b in zip(bounds[:-1], bounds[1:], strict=True)]  # fmt: skip
+    # batch-sized chunks, handed out as workers free up (a worker slowed by other jobs
+    # does fewer of them)
+    size = max(1, min(BATCH_RUNS, math.ceil(len(sets) / n_workers)))
+    chunks = [(sets[a : a + size], n_steps, record_every, parameter_file)
+              for a in range(0, len(sets), size)]  # fmt: skip
     with ProcessPoolExecutor(max_workers=n_workers, initializer=_warm) as pool:
         out: list[RunResult] = []
         for part in pool.map(_run_chunk, chunks):
