@@ -11,16 +11,25 @@ import platform
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
+
+
+def source_root() -> Path:
+    """The source checkout holding bench/: this module's tree, or (for the colcon-installed
+    ``rigctl``, whose tree has no bench/) the working directory."""
+    for root in (Path(__file__).resolve().parent.parent, Path.cwd()):
+        if (root / "bench" / "bench_perf.py").is_file():
+            return root
+    return Path(__file__).resolve().parent.parent
 
 
 def _bench_module(name: str):
     """bench/<name>.py from the source tree, or None if it does not exist."""
-    if not (ROOT / "bench" / f"{name}.py").is_file():
+    root = source_root()
+    if not (root / "bench" / f"{name}.py").is_file():
         return None
-    if str(ROOT) not in sys.path:
-        sys.path.insert(0, str(ROOT))
+    if str(root) not in sys.path:
+        sys.path.insert(0, str(root))
     return importlib.import_module(f"bench.{name}")
 
 
@@ -65,7 +74,7 @@ def _numba_version() -> str:
 
 def write_readme(table: str, path: Path | None = None) -> None:
     """Replace what lies between the bench markers of README.md; nothing else changes."""
-    path = path or ROOT / "README.md"
+    path = path or source_root() / "README.md"
     text = path.read_text(encoding="utf-8")
     lines = text.splitlines(keepends=True)
     try:
