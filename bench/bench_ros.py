@@ -12,9 +12,9 @@
    (``RIG_EXECUTOR=rclpy``) for comparison.
 2. Real time at 500 Hz and 1 kHz: deadline misses and period error (p50/p99/max) of
    rig_sim's own steps over ``--duration`` seconds, with the controller and driver up;
-   beside the machine's pacing floor: a bare thread with the same scheduling (rig_sim's
-   default, SCHED_FIFO where permitted) and the same RealtimeSchedule, doing nothing but
-   wake on time.
+   beside the machine's pacing floor: a bare thread with the same scheduling and the same
+   RealtimeSchedule, doing nothing but wake on time. Both rates with rig_sim's default
+   (normal scheduling), and 1 kHz once more with ``realtime_priority: 50`` (SCHED_FIFO).
 Every participant uses its own ROS_DOMAIN_ID and loopback-only discovery.
 """
 
@@ -174,21 +174,22 @@ def _median(values: list[float]) -> float:
     return ordered[len(ordered) // 2]
 
 
-def _realtime_rows(rate_hz: int, line: str, floor: str, duration_s: float) -> list:
+def _realtime_rows(rate_hz: int, line: str, floor: str, duration_s: float, priority: int) -> list:
     def parse(text: str):
         misses = re.search(r"deadline misses (\d+) \(([\d.]+) %\)", text)
         errors = re.search(r"p50 ([\d.]+) ms p99 ([\d.]+) ms max ([\d.]+) ms", text)
         return misses, errors
 
     (misses, errors), (f_misses, f_errors) = parse(line), parse(floor)
+    how = f", SCHED_FIFO {priority}" if priority else ""
     return [
         (
-            f"ROS real time {rate_hz} Hz, {duration_s:.0f} s: deadline misses",
+            f"ROS real time {rate_hz} Hz{how}, {duration_s:.0f} s: deadline misses",
             f"{misses.group(1)} ({misses.group(2)} %)",
             f"target < 0.1 %; machine pacing floor {f_misses.group(1)} ({f_misses.group(2)} %)",
         ),
         (
-            f"ROS real time {rate_hz} Hz: period error p50 / p99 / max [ms]",
+            f"ROS real time {rate_hz} Hz{how}: period error p50 / p99 / max [ms]",
             f"{errors.group(1)} / {errors.group(2)} / {errors.group(3)}",
             f"period {1e3 / rate_hz:.0f} ms; machine pacing floor {f_errors.group(1)} / "
             f"{f_errors.group(2)} / {f_errors.group(3)}",
@@ -222,8 +223,8 @@ def measure(
         ),
     ]
     if realtime:
-        priority = 50  # rig_sim's default (config/rig.yaml): SCHED_FIFO where permitted
-        for rate_hz in (500, 1000):
+        # the default (normal scheduling) at both rates, and SCHED_FIFO 50 at 1 kHz
+        for rate_hz, priority in ((500, 0), (1000, 0), (1000, 50)):
             period = 1.0 / rate_hz
             floor_line = pacing_floor(rate_hz, duration_s, priority)
             line = run_loop(
@@ -240,7 +241,7 @@ def measure(
                 timeout_s=duration_s * 3 + 120,
             )
             print(f"  ({line})\n  (pacing floor: {floor_line})", flush=True)
-            rows += _realtime_rows(rate_hz, line, floor_line, duration_s)
+            rows += _realtime_rows(rate_hz, line, floor_line, duration_s, priority)
     return rows
 
 

@@ -335,10 +335,11 @@ PARAMETERS = (
     ),
     _spec(
         "realtime_priority",
-        50,
+        0,
         "realtime: SCHED_FIFO priority of rig_sim's threads (stepping thread +1), as "
-        "ros2_control does; 0: normal scheduling (a busy machine then misses many more "
-        "deadlines); without the privilege rig_sim warns and runs normally",
+        "ros2_control does, for a machine with a core to spare; 0 (default): normal "
+        "scheduling (on 2 cores, priority 50 starved the driver: its 20 ms watchdog took "
+        "300 ms to trip); without the privilege rig_sim warns and runs normally",
         minimum=0,
         maximum=98,
     ),

@@ -130,8 +130,15 @@ def test_controller_death_drives_current_to_zero_and_driver_death_triggers_fail_
         ros_env,
         mode="realtime",
         overrides={
-            "damper_ctrl": {"strategy": "constant", "constant_current_a": 1.2},
-            "rig_sim": {"diagnostics_period_s": 0.2},
+            # 500 Hz: the test-side watcher takes every topic in Python and must keep up
+            # (at 1 kHz it fell hundreds of steps behind and lost samples under load)
+            "damper_ctrl": {
+                "strategy": "constant",
+                "constant_current_a": 1.2,
+                "control_period_s": 0.002,
+            },
+            "current_driver": {"control_period_s": 0.002},
+            "rig_sim": {"diagnostics_period_s": 0.2, "control_period_s": 0.002},
         },
     )
     loop.start()
@@ -161,8 +168,8 @@ def test_controller_death_drives_current_to_zero_and_driver_death_triggers_fail_
             "driver steps 10 tau after the trip",
         )
         by_step = {f.answers_step_index: max(f.coil_current) for f in watcher.forces}
-        # 5 tau = 50 steps would leave 0.7 %; in realtime the driver's steps can bunch up,
-        # so allow 10 tau of steps for the 1 % bound.
+        # 5 tau = 25 steps would leave 0.7 %; in realtime the driver's steps can bunch up,
+        # so allow 20 tau (100 steps of 2 ms) for the 1 % bound.
         after = [by_step[k] for k in by_step if k >= trip + 100]
         assert after and max(after) < 0.012, f"current 10 tau after the trip: {max(after)}"
         watcher.spin_until(
@@ -172,6 +179,8 @@ def test_controller_death_drives_current_to_zero_and_driver_death_triggers_fail_
         )
 
         # Driver dies: rig_sim keeps stepping with off-state forces and reports ERROR.
+        # (/rig/state is only published once rig_sim sees the watcher matched: wait for it)
+        watcher.spin_until(lambda: watcher.states, 30, "a /rig/state message")
         loop.kill("current_driver")
         step_at_kill = max(watcher.states)
         watcher.spin_until(
