@@ -26,12 +26,8 @@ from numba import njit
 
 def to_csr(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(indptr, indices, values) of a dense matrix, row-major, columns ascending."""
-    a = np.ascontiguousarray(matrix, dtype=float)
-    rows, cols = np.nonzero(a)
-    indptr = np.zeros(a.shape[0] + 1, dtype=np.int64)
-    np.add.at(indptr, rows + 1, 1)
-    np.cumsum(indptr, out=indptr)
-    return indptr, cols.astype(np.int64), np.ascontiguousarray(a[rows, cols])
+    indptr, indices, values = union_csr([matrix])
+    return indptr, indices, np.ascontiguousarray(values[:, 0])
 
 
 @njit(cache=True, error_model="numpy")

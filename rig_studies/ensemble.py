@@ -255,11 +255,7 @@ def run_direct(loop: DirectLoop, n_steps: int) -> Recording:
     """``loop.run(n_steps)`` of a freshly built loop, with the same Recording (bit for bit),
     through the fused compiled loop when it covers the run (lock-step, RK4), which is
     several times faster; else through ``DirectLoop.run`` itself."""
-    try:
-        _check_fresh(loop)
-    except ValueError:
-        return loop.run(n_steps)
-    return fused_run(loop, n_steps).recording()
+    return run_direct_many([loop], [n_steps])[0][0]
 
 
 def _check_fresh(loop: DirectLoop) -> None:
