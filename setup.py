@@ -25,6 +25,7 @@ setup(
             "rig_studies.*",
         ]
     ),
+    package_data={"rig_sim": ["batch_kernels.c"]},  # compiled on first use (rig_sim/native.py)
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

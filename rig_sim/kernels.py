@@ -248,23 +248,10 @@ def warm_up() -> None:
 warm_up()
 
 
-# --------------------------------------------------------------------------------------
-# The same period for R independent runs at once (ensembles). Every array carries the run
-# axis last, so the innermost loops run across runs in SIMD lanes; every matrix is CSR
-# with the union sparsity pattern of the runs and one value column per run. Per run, the
-# floating-point operations and their order are those of the kernels above (a term that
-# only other runs need adds an exact zero), so a run of a batch is bit-identical to the
-# same run alone (test/test_ensemble.py).
-
-# operator slots of a batch: ops[k] = (indptr, indices, values (nnz, R))
-OP_A, OP_WZ, OP_EQ, OP_UZ, OP_DTN, OP_BG, OP_SACC, OP_SG, OP_DQV = range(9)
-
-
-def batch_operators(per_run: list[tuple[np.ndarray, ...]]) -> tuple:
-    """The ``ops`` of a batch from each run's matrices in OP_* order
-    (:meth:`rig_sim.simulator.RigSimulator.operator_matrices`): per slot, the CSR of the
-    union sparsity pattern with one value column per run."""
-    return tuple(union_csr(list(mats)) for mats in zip(*per_run, strict=True))
+# Batches of runs (ensembles): the same period for R runs at once is in C
+# (batch_kernels.c, loaded by rig_sim.native), on CSR operators of the union pattern of
+# the runs. Per run it does these kernels' floating-point operations in their order, so a
+# run of a batch is bit-identical to the same run alone (test/test_fast_path.py).
 
 
 def union_csr(matrices: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -276,121 +263,3 @@ def union_csr(matrices: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.nd
     np.add.at(indptr, rows + 1, 1)
     np.cumsum(indptr, out=indptr)
     return indptr, cols.astype(np.int64), np.ascontiguousarray(stack[:, rows, cols].T)
-
-
-@njit(cache=True, error_model="numpy")
-def csr_matvec_runs(op, x, out, add=None):
-    """out[:, r] = M_r x[:, r] (+ add[:, r]) for every run r; op = (indptr, indices,
-    values (nnz, R)). The sum is completed before ``add`` is added, as the scalar kernels
-    do it in two passes."""
-    ptr, idx, val = op
-    R = x.shape[1]
-    for row in range(ptr.size - 1):
-        o = out[row]
-        for r in range(R):
-            o[r] = 0.0
-        for j in range(ptr[row], ptr[row + 1]):
-            v = val[j]
-            xr = x[idx[j]]
-            for r in range(R):
-                o[r] += v[r] * xr[r]
-        if add is not None:
-            a = add[row]
-            for r in range(R):
-                o[r] += a[r]
-
-
-@njit(cache=True, error_model="numpy")
-def nonlinear_tail_runs(xa, zexc, wz, nw, N, Z):
-    """:func:`nonlinear_tail` for every run (xa: (N + 2nw, R); zexc, Z: (6nw, R))."""
-    R = xa.shape[1]
-    csr_matvec_runs(wz, xa, Z, zexc)
-    for i in range(nw):
-        for r in range(R):
-            ua = Z[i, r]
-            ub = Z[nw + i, r]
-            u = math.sqrt(ua * ua + ub * ub)
-            uc = min(u, 3.0)
-            um = max(u, 3.0)
-            t = (uc - 9.0) * uc
-            t += 27.0 / um
-            t -= 9.0
-            fa = max(Z[2 * nw + i, r], 0.0) + min(Z[3 * nw + i, r], 0.0)
-            xa[N + i, r] = t * Z[4 * nw + i, r] - fa
-            xa[N + nw + i, r] = t * Z[5 * nw + i, r]
-
-
-@njit(cache=True, error_model="numpy")
-def rhs_runs(xa, cst, zexc, ops, nw, N, nonlinear, Z, out):
-    """:func:`rhs` for every run."""
-    if nonlinear:
-        nonlinear_tail_runs(xa, zexc, ops[OP_WZ], nw, N, Z)
-    csr_matvec_runs(ops[OP_A], xa, out, cst)
-
-
-@njit(cache=True, error_model="numpy")
-def excitation_terms_runs(u, g_hold, ops, bias, g, zexc):
-    """g = g_hold + Eq u and zexc = Uz u + bias for every run (u: (3nw, R)); IEEE addition
-    is commutative, so (Eq u) + g_hold has the scalar kernels' bits."""
-    csr_matvec_runs(ops[OP_EQ], u, g, g_hold)
-    csr_matvec_runs(ops[OP_UZ], u, zexc, bias)
-
-
-@njit(cache=True, error_model="numpy")
-def _stage_state(k, step, xa, N, out):
-    """out = k·step + xa on the first N rows (an RK4 stage's state), every run."""
-    for i in range(N):
-        for r in range(xa.shape[1]):
-            out[i, r] = k[i, r] * step + xa[i, r]
-
-
-@njit(cache=True, error_model="numpy")
-def rk4_period_runs(xa, F, U, ops, bias, scratch, nw, N, S, h, w, nonlinear, ss):
-    """:func:`rk4_period` for R runs: xa (N + 2nw, R), F (nd, R), U (K, 3nw, R).
-
-    ``scratch`` = (xta, g_hold, g, cst (K, N, R), zx (K, 6nw, R), k1, k2, k3, k4, Z);
-    g_hold (n, R) holds -D^T F afterwards. Writes ss[r] = x·x (non-finite: run r blew up).
-    """
-    xta, g_hold, g, cst, zx, k1, k2, k3, k4, Z = scratch
-    R = xa.shape[1]
-    csr_matvec_runs(ops[OP_DTN], F, g_hold)
-    K = U.shape[0]
-    for j in range(K):
-        excitation_terms_runs(U[j], g_hold, ops, bias, g, zx[j])
-        csr_matvec_runs(ops[OP_BG], g, cst[j])
-    hh = 0.5 * h
-    w0, w1, w2, w3 = w[0], w[1], w[2], w[3]
-    for k in range(S):
-        a = 2 * k if K > 1 else 0
-        m = 2 * k + 1 if K > 1 else 0
-        e = 2 * k + 2 if K > 1 else 0
-        rhs_runs(xa, cst[a], zx[a], ops, nw, N, nonlinear, Z, k1)
-        _stage_state(k1, hh, xa, N, xta)
-        rhs_runs(xta, cst[m], zx[m], ops, nw, N, nonlinear, Z, k2)
-        _stage_state(k2, hh, xa, N, xta)
-        rhs_runs(xta, cst[m], zx[m], ops, nw, N, nonlinear, Z, k3)
-        _stage_state(k3, h, xa, N, xta)
-        rhs_runs(xta, cst[e], zx[e], ops, nw, N, nonlinear, Z, k4)
-        for i in range(N):
-            for r in range(R):
-                xa[i, r] += w0 * k1[i, r] + w1 * k2[i, r] + w2 * k3[i, r] + w3 * k4[i, r]
-    for r in range(R):
-        ss[r] = 0.0
-    for i in range(N):
-        for r in range(R):
-            ss[r] += xa[i, r] * xa[i, r]
-
-
-@njit(cache=True, error_model="numpy")
-def sensor_values_runs(xa, g_hold, u, ops, bias, nw, N, nonlinear, scratch, acc, sr):
-    """:func:`sensor_values` for R runs: acc (n_acc, R), sr (2 nd, R), u (3nw, R).
-
-    ``scratch`` = (g (n, R), zexc (6nw, R), Z (6nw, R), acc_g (n_acc, R)).
-    """
-    g, zexc, Z, acc_g = scratch
-    excitation_terms_runs(u, g_hold, ops, bias, g, zexc)
-    if nonlinear:
-        nonlinear_tail_runs(xa, zexc, ops[OP_WZ], nw, N, Z)
-    csr_matvec_runs(ops[OP_SG], g, acc_g)
-    csr_matvec_runs(ops[OP_SACC], xa, acc, acc_g)  # Sacc [x, g_nl] + Sg g
-    csr_matvec_runs(ops[OP_DQV], xa, sr)

@@ -477,7 +477,8 @@ class RigSimulator:
 
     def operator_matrices(self) -> tuple[np.ndarray, ...]:
         """The matrices of one RK4 period and its sensors at the current speed, in the
-        order of ``rig_sim.kernels.OP_*``, for batching runs (:func:`kernels.batch_operators`)."""
+        order of the ``OP_*`` slots of ``batch_kernels.c``, for batching runs
+        (:func:`rig_sim.native.pack_operators`)."""
         m = self._mats
         return (m["Aa"], m["Wz"], m["Eq"], m["Uz"], self._DT_neg, m["Bg"], m["Sacc"], self._Sg,
                 self._Dqv)  # fmt: skip

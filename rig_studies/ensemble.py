@@ -34,7 +34,8 @@ from numba import njit
 
 from damper_ctrl import kernels as dk
 from rig_sim import kernels as rk
-from rig_sim.kernels import rk4_period_runs, sensor_values_runs
+from rig_sim import native
+from rig_sim.native import rk4_period_runs, sensor_values_runs
 from rig_studies.direct import DirectLoop, Recording, loop_parameters
 
 BATCH_RUNS = 16  # runs per batch: enough SIMD lanes to amortise the loops, all in cache
@@ -127,7 +128,8 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
     one batched RK4 period and the sensors of all runs (see module docstring).
 
     ``rig`` = (xa, force, g_hold, u_now, acc, sr, ops, bias, rk_scratch, sens_scratch, ss,
-    (nw, N, n, S), h, w, nonlinear), run axis last; ``U_chunk`` (n_steps or 1, K, 3nw, R).
+    (nw, N, n, S), h, w, nonlinear), run axis last, ops packed for the C kernels
+    (:func:`rig_sim.native.pack_operators`); ``U_chunk`` (n_steps or 1, K, 3nw, R).
     ``status`` = [steps done, run that became non-finite or -1].
     """
     (xa, force, g_hold, u_now, acc, sr, ops, bias, rk_scratch, sens_scratch, ss) = rig[:11]
@@ -167,7 +169,7 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
             for i in range(nd):
                 force[i, r] = force_r[r, i]
         U = U_chunk[k] if exc else U_chunk[0]
-        rk4_period_runs(xa, force, U, ops, bias, rk_scratch, nw, N, S, h, w, nonlinear, ss)
+        rk4_period_runs(xa, force, U, ops, bias, g_hold, rk_scratch, nw, N, S, h, w, nonlinear, ss)
         for r in range(R):
             if not math.isfinite(ss[r]):
                 status[0] = kk
@@ -371,9 +373,10 @@ def fused_runs(loops: Sequence[DirectLoop], n_steps: int, record_every: int = 1,
     for i, loop in enumerate(loops):
         groups.setdefault(_batch_key(loop), []).append(i)
     results: list[RunResult | None] = [None] * len(loops)
+    size = BATCH_RUNS if native.AVAILABLE else 1  # without the C kernels: one run at a time
     for members in groups.values():
-        for b in range(0, len(members), BATCH_RUNS):
-            part = members[b : b + BATCH_RUNS]
+        for b in range(0, len(members), size):
+            part = members[b : b + size]
             batch = [loops[i] for i in part]
             for i, res in zip(part, _fused_batch(batch, n_steps, record_every, chunk_steps),
                               strict=True):  # fmt: skip
@@ -421,7 +424,7 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
         def final(r: int) -> tuple:
             return s0._xa, s0._force, s0._g_hold, u_now
     else:
-        ops = rk.batch_operators([sim.operator_matrices() for sim in sims])
+        ops = native.pack_operators([sim.operator_matrices() for sim in sims])
 
         def cols(arrays) -> np.ndarray:
             return np.ascontiguousarray(np.stack([np.asarray(a, dtype=float) for a in arrays], -1))
@@ -430,11 +433,8 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
         force = cols([sim._force for sim in sims])
         g_hold = cols([sim._g_hold for sim in sims])  # -D^T F, written by each RK4 period
         u_now_b = cols([np.ravel(sim._u_now) for sim in sims])
-        rk_scratch = (np.zeros((N + 2 * nw, R)), g_hold, np.zeros((n, R)), np.zeros((K, N, R)),
-                      np.zeros((K, 6 * nw, R)), *(np.zeros((N, R)) for _ in range(4)),
-                      np.zeros((6 * nw, R)))  # fmt: skip
-        sens_scratch = (np.zeros((n, R)), np.zeros((6 * nw, R)), np.zeros((6 * nw, R)),
-                        np.zeros((n_acc, R)))  # fmt: skip
+        rk_scratch = np.zeros(native.rk4_scratch_size(N, nw, n, K, R))
+        sens_scratch = np.zeros(native.sensor_scratch_size(nw, n, n_acc, R))
         rig = (xa, force, g_hold, u_now_b, np.zeros((n_acc, R)), np.zeros((2 * nd, R)), ops,
                cols([m["bias"] for m in mats]), rk_scratch, sens_scratch, np.zeros(R),
                (nw, N, n, S), h, mats[0]["rk4_weights"], bool(s0.nonlinear_contact))  # fmt: skip

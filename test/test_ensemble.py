@@ -105,3 +105,21 @@ def test_a_batch_of_different_runs_reproduces_each_direct_loop():
             assert np.array_equal(rec[key][::3], res.signals[key]), (s, key)
         assert np.array_equal(alone.rig.simulator.state_vector, res.final_state)
     assert not np.array_equal(batched[0].final_state, batched[1].final_state)
+
+
+def test_without_the_c_kernels_runs_go_one_at_a_time_with_the_same_numbers(monkeypatch):
+    """No C compiler (rig_sim.native.AVAILABLE False): fused_runs falls back to single runs
+    on the numba kernels, with the batch's numbers."""
+    from rig_sim import native
+    from rig_studies.ensemble import fused_runs
+
+    sets = [{"rig_sim": {"speed_kmh": v, **PERTURB}} for v in (180.0, 250.0)]
+
+    def run() -> list:
+        return fused_runs([DirectLoop(loop_parameters(overrides=s)) for s in sets], 200)
+
+    batched = run()
+    monkeypatch.setattr(native, "AVAILABLE", False)
+    for a, b in zip(batched, run(), strict=True):
+        for key in SIGNALS:
+            assert np.array_equal(a.signals[key], b.signals[key]), key

@@ -135,52 +135,60 @@ def test_same_inputs_give_bit_identical_trajectories():
     assert np.array_equal(runs[0][1], runs[1][1])
 
 
+def test_the_batched_c_kernels_are_built_here():
+    """Ensembles need the C kernels (rig_sim/native.py); without them they silently run one
+    run at a time, so a machine that should have them and does not is an error."""
+    from rig_sim import native
+
+    assert native.AVAILABLE, native.WHY_NOT
+
+
 @pytest.mark.parametrize(
     "vehicle, speeds, excitation",
     [
-        ("high_speed_train", (150.0, 220.0, 310.0), None),
-        ("high_speed_train", (180.0, 260.0), SINE),
+        # 16 runs: the ensembles' batch size (its own compiled copy in batch_kernels.c)
+        ("high_speed_train", tuple(np.linspace(120.0, 330.0, 16)), None),
+        # 27 = 16 + 8 + 3: two-vector, one-vector and scalar lanes of the generic copy
+        ("high_speed_train", tuple(np.linspace(150.0, 310.0, 27)), SINE),
         ("single_wheelset_fixed_frame", (40.0, 100.0, 160.0), None),
-        ("single_wheelset_fixed_frame", (60.0, 90.0), SINE),
+        ("single_wheelset_fixed_frame", tuple(np.linspace(60.0, 150.0, 11)), SINE),
     ],
 )
 def test_batched_rk4_and_sensors_are_bit_identical_to_each_run_alone(vehicle, speeds, excitation):
-    """The ensemble's kernels (run axis, union CSR) against each simulator's own step."""
-    from rig_sim import kernels as rk
+    """The ensemble's C kernels (run axis, union CSR) against each simulator's own step."""
+    from rig_sim import native
 
     exc = excitation_from_text(excitation) if excitation else None
     sims = [RigSimulator(load_vehicle(vehicle), speed_mps=v / 3.6, excitation=exc) for v in speeds]
     for i, sim in enumerate(sims):
-        sim.perturb(0.001 * (i + 1))
+        sim.perturb(0.001 * (i % 3 + 1))
     s0, R = sims[0], len(sims)
     assert len({(s.effective_substeps, s._mats["h"]) for s in sims}) == 1  # one batch
     nw, N, n, S, h = s0._nw, s0._N, s0._n, s0.effective_substeps, s0._mats["h"]
     nd, n_acc = len(s0.damper_names), s0._mats["Sacc"].shape[0]
     K = 2 * S + 1 if excitation else 1
-    ops = rk.batch_operators([s.operator_matrices() for s in sims])
+    ops = native.pack_operators([s.operator_matrices() for s in sims])
 
     def cols(arrays):
         return np.ascontiguousarray(np.stack(arrays, -1))
 
     xa, bias = cols([s._xa.copy() for s in sims]), cols([s._mats["bias"] for s in sims])
     g_hold = np.zeros((n, R))
-    scratch = (np.zeros((N + 2 * nw, R)), g_hold, np.zeros((n, R)), np.zeros((K, N, R)),
-               np.zeros((K, 6 * nw, R)), *(np.zeros((N, R)) for _ in range(4)),
-               np.zeros((6 * nw, R)))  # fmt: skip
-    sens = (np.zeros((n, R)), np.zeros((6 * nw, R)), np.zeros((6 * nw, R)), np.zeros((n_acc, R)))
+    scratch = np.zeros(native.rk4_scratch_size(N, nw, n, K, R))
+    sens = np.zeros(native.sensor_scratch_size(nw, n, n_acc, R))
     acc, sr, ss = np.zeros((n_acc, R)), np.zeros((2 * nd, R)), np.zeros(R)
     tau = np.arange(2 * S + 1) * (0.5 * h)
     rng = np.random.default_rng(5)
     for _ in range(400):
         F = rng.normal(0.0, 2000.0, (nd, R))
         U = cols([s._excitation_at(tau) if excitation else s._u_zero for s in sims])
-        rk.rk4_period_runs(xa, F, U, ops, bias, scratch, nw, N, S, h, s0._mats["rk4_weights"],
-                           s0.nonlinear_contact, ss)  # fmt: skip
+        native.rk4_period_runs(xa, F, U, ops, bias, g_hold, scratch, nw, N, S, h,
+                               s0._mats["rk4_weights"], s0.nonlinear_contact, ss)  # fmt: skip
         for r, sim in enumerate(sims):
             sim.step(F[:, r].copy())
         u_now = cols([np.ravel(s._u_now) for s in sims])
-        rk.sensor_values_runs(xa, g_hold, u_now, ops, bias, nw, N, s0.nonlinear_contact, sens,
-                              acc, sr)  # fmt: skip
+        native.sensor_values_runs(xa, g_hold, u_now, ops, bias, nw, N, s0.nonlinear_contact,
+                                  sens, acc, sr)  # fmt: skip
         for r, sim in enumerate(sims):
             assert np.array_equal(xa[:N, r], sim.state_vector)
             assert ss[r] == sum(v * v for v in sim.state_vector.tolist())  # in kernel order
