@@ -60,27 +60,31 @@ def large_scale_period(z, x_prev, v_prev, x1, v1, cmd_in, imax, m, cp, alpha_c, 
 
     Updates z, x_prev, v_prev in place, writes force; the command is clipped to [0, imax].
     Linearly implicit sub-steps in z (see MRDamperBank), velocity interpolated linearly.
+    The sub-step loop is outside the damper loop, so the dampers' divisions run side by
+    side in SIMD lanes (an ensemble passes all its runs' dampers at once). The shear
+    exponent p = 0.5 takes sqrt, the correctly rounded x^0.5, at a fraction of pow's cost.
     """
     h = cp[LS_H]
     hA = h * cp[LS_A]
     gamma, beta, n = cp[LS_GAMMA], cp[LS_BETA], cp[LS_N]
     n2 = n == 2.0
     zm = cp[LS_ZMAX]
+    p = cp[LS_P]
+    for k in range(1, m + 1):
+        fr = k / m
+        for d in range(z.size):
+            xd = v_prev[d] + fr * (v1[d] - v_prev[d])
+            zd = (z[d] + hA * xd) / (1.0 + h * decay(xd, z[d], gamma, beta, n, n2))
+            z[d] = min(max(zd, -zm), zm)
     for d in range(z.size):
-        v0 = v_prev[d]
-        dv = v1[d] - v0
-        zd = z[d]
-        for k in range(1, m + 1):
-            xd = v0 + (k / m) * dv
-            zd = (zd + hA * xd) / (1.0 + h * decay(xd, zd, gamma, beta, n, n2))
-            zd = min(max(zd, -zm), zm)
-        z[d] = zd
         c = min(max(cmd_in[d], 0.0), imax)
-        xdd = dv * cp[LS_INV_T]
+        xdd = (v1[d] - v_prev[d]) * cp[LS_INV_T]
         alpha = poly(alpha_c, c)
         a1 = poly(a1_c, c)
         a2 = poly(a2_c, c)
-        c0 = a1 * math.exp(-((a2 * abs(v1[d])) ** cp[LS_P]))
+        q = a2 * abs(v1[d])
+        c0 = a1 * math.exp(-(math.sqrt(q) if p == 0.5 else q**p))
+        zd = z[d]
         force[d] = (
             alpha * zd + c0 * v1[d] + cp[LS_K0] * (x1[d] - cp[LS_X0]) + cp[LS_M0] * xdd + cp[LS_F0]
         )
@@ -150,23 +154,50 @@ def biquad(x, s1, s2, b0, b1, b2, a1, a2, y):
 
 
 @njit(cache=True, error_model="numpy")
-def current_for_force(force, rate, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj, out):
-    """Bilinear inverse of the quasi-static force map (ForceCurrentMap.current_for_force)."""
+def current_for_one(force, rate, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj):
+    """Bilinear inverse of the quasi-static force map (ForceCurrentMap.current_for_force)
+    for one damper: the current (A) that gives ``force`` (N) at stroke rate ``rate``."""
     nf1 = nf - 1
+    fv = min(abs(rate) * inv_dv, nv - 1 - 1e-9)
+    iv = int(fv)
+    t = fv - iv
+    lo = f_lo[iv] + t * d_lo[iv]
+    sp = span[iv] + t * d_span[iv]
+    s = min(max((abs(force) - lo) / sp, 0.0), 1.0) * nf1
+    js = min(int(s), nf1 - 1)
+    uu = s - js
+    base = iv * nf + js
+    i0 = inv[base] + uu * dj[base]
+    base = base + nf
+    i1 = inv[base] + uu * dj[base]
+    return i0 + t * (i1 - i0)
+
+
+@njit(cache=True, error_model="numpy")
+def current_for_force(force, rate, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj, out):
+    """:func:`current_for_one` for every damper."""
     for i in range(force.size):
-        fv = min(abs(rate[i]) * inv_dv, nv - 1 - 1e-9)
-        iv = int(fv)
-        t = fv - iv
-        lo = f_lo[iv] + t * d_lo[iv]
-        sp = span[iv] + t * d_span[iv]
-        s = min(max((abs(force[i]) - lo) / sp, 0.0), 1.0) * nf1
-        js = min(int(s), nf1 - 1)
-        uu = s - js
-        base = iv * nf + js
-        i0 = inv[base] + uu * dj[base]
-        base = base + nf
-        i1 = inv[base] + uu * dj[base]
-        out[i] = i0 + t * (i1 - i0)
+        out[i] = current_for_one(force[i], rate[i], inv_dv, nv, f_lo, d_lo, span, d_span, nf,
+                                 inv, dj)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def hybrid_demand(vc, vb, rate, alpha, c_sky, c_ground):
+    """Hybrid skyhook-groundhook force demand (N) of one damper (seed 000 Eq. 6.6), clipped
+    to zero where the damper cannot produce it (demand and stroke rate of opposite sign)."""
+    f = alpha * c_sky * vc - (1.0 - alpha) * c_ground * vb
+    return f if f * rate > 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def demand_current(demand, rate, on_off, imax, cap, cap_current, inv_dv, nv, f_lo, d_lo, span,
+                   d_span, nf, inv, dj):  # fmt: skip
+    """The current (A) for one damper's clipped demand: on-off (imax for any demand) or the
+    continuous inverse, capped at cap_current if ``cap``."""
+    if on_off:
+        return imax if demand != 0.0 else 0.0
+    c = current_for_one(demand, rate, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj)
+    return min(c, cap_current) if cap else c
 
 
 @njit(cache=True, error_model="numpy")
@@ -176,16 +207,30 @@ def hybrid_current(
 ):  # fmt: skip
     """Clipped hybrid demand (seed 000 Eq. 6.6) and its current (on-off or continuous)."""
     for i in range(vc.size):
-        f = alpha * c_sky * vc[i] - (1.0 - alpha) * c_ground * vb[i]
-        demand[i] = f if f * rate[i] > 0.0 else 0.0
-    if on_off:
-        for i in range(vc.size):
-            out[i] = imax if demand[i] != 0.0 else 0.0
-    else:
-        current_for_force(demand, rate, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj, out)
-        if cap:
-            for i in range(vc.size):
-                out[i] = min(out[i], cap_current)
+        demand[i] = hybrid_demand(vc[i], vb[i], rate[i], alpha, c_sky, c_ground)
+        out[i] = demand_current(demand[i], rate[i], on_off, imax, cap, cap_current, inv_dv, nv,
+                                f_lo, d_lo, span, d_span, nf, inv, dj)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def hybrid_current_rows(
+    vel, rate, active, gains, on_off, cap, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj,
+    demand, out
+):  # fmt: skip
+    """:func:`hybrid_current` for the rows r with ``active[r]`` of a batch of controllers
+    (ensembles): vel (R, 2 nd) = [carbody, bogie velocities], rate/demand/out (R, nd),
+    gains[r] = (alpha, skyhook, groundhook damping, max current, -); the law's current cap
+    is its max current. Same operations per damper as :func:`hybrid_current`."""
+    R, nd = rate.shape
+    for r in range(R):
+        if not active[r]:
+            continue
+        alpha, c_sky, c_ground, imax = gains[r, 0], gains[r, 1], gains[r, 2], gains[r, 3]
+        for i in range(nd):
+            d = hybrid_demand(vel[r, i], vel[r, nd + i], rate[r, i], alpha, c_sky, c_ground)
+            demand[r, i] = d
+            out[r, i] = demand_current(d, rate[r, i], on_off[r], imax, cap[r], imax, inv_dv, nv,
+                                       f_lo, d_lo, span, d_span, nf, inv, dj)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -248,6 +293,10 @@ def warm_up() -> None:
     tab = (1.0, 2, np.ones(3), np.zeros(3), np.ones(3), np.zeros(3), 2, np.ones(6), np.zeros(6))
     current_for_force(a, b, *tab, c)
     hybrid_current(a, b, c, 0.2, 1.0, 1.0, False, 1.0, True, 1.0, *tab, d, e)
+    two = np.zeros((1, 2))
+    hybrid_current_rows(np.zeros((1, 4)), two, np.ones(1, dtype=np.bool_), np.zeros((1, 5)),
+                        np.zeros(1, dtype=np.bool_), np.ones(1, dtype=np.bool_), *tab,
+                        two.copy(), two.copy())  # fmt: skip
     sensor_map(np.zeros(4), np.zeros(3), np.zeros((2, 4)), np.zeros((2, 3)), np.zeros(4))
     _WARM[0] = True
 
