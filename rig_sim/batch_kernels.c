@@ -4,7 +4,7 @@
  *
  * Every array is row-major with the run axis last (element (i, r) at i*R + r), so the
  * inner loops run across runs in SIMD lanes (8 runs per `lanes` vector). Every matrix is
- * in CSR form on the union sparsity pattern of the runs, with one value column per run.
+ * sparse on the union pattern of the runs, with one value column per run (`sparse`).
  *
  * Per run, the floating-point operations and their order are those of the single-run
  * kernels in rig_sim/kernels.py (rk4_period, rhs, nonlinear_tail, sensor_values): sums
@@ -20,22 +20,26 @@
 typedef double lanes __attribute__((vector_size(64)));
 #define W 8 /* runs per lanes vector */
 
-/* operator slots, in the order of rig_sim.kernels.OP_* */
+/* operator slots, in the order of RigSimulator.operator_matrices */
 enum { OP_A, OP_WZ, OP_EQ, OP_UZ, OP_DTN, OP_BG, OP_SACC, OP_SG, OP_DQV, N_OPS };
 
+/* A sparse operator of a batch on the union pattern of its runs, with its rows grouped by
+ * their number of entries k (a group's rows then run a loop of fixed length, unrolled for
+ * the batch size of ensembles). Within a row the entries keep ascending column order. */
 typedef struct {
-    int64_t rows;
-    const int64_t *ptr;
-    const int64_t *idx;
-    const double *val; /* (nnz, R) */
-} csr;
+    int64_t rows, groups;
+    const int64_t *group; /* (k, number of rows) per group */
+    const int64_t *row;   /* the rows, group after group */
+    const int64_t *idx;   /* their columns, row after row */
+    const double *val;    /* (entries, R) in the same order */
+} sparse;
 
 /* The packed operators of a batch (rig_sim.native.pack_operators): per slot, meta holds
- * (rows, offset of indptr in ints, offset of indices in ints, offset of values in rows). */
-static csr op(int k, const int64_t *meta, const int64_t *ints, const double *vals, int64_t R)
+ * (rows, groups, offsets of group, row and idx in ints, first row of val). */
+static sparse op(int k, const int64_t *meta, const int64_t *ints, const double *vals, int64_t R)
 {
-    const int64_t *m = meta + 4 * k;
-    csr c = {m[0], ints + m[1], ints + m[2], vals + m[3] * R};
+    const int64_t *m = meta + 6 * k;
+    sparse c = {m[0], m[1], ints + m[2], ints + m[3], ints + m[4], vals + m[5] * R};
     return c;
 }
 
@@ -48,20 +52,63 @@ static inline __attribute__((always_inline)) lanes ld(const double *p)
 
 static inline __attribute__((always_inline)) void st(double *p, lanes v) { memcpy(p, &v, sizeof v); }
 
-/* out[:, r] = M_r x[:, r] (+ add[:, r]) for every run r. */
+/* What becomes of a row's sum s (addend included) in an RK4 stage, so that the stage needs
+ * no pass of its own over the state (see rig_rk4_period_runs): STORE out = s; STAGE
+ * next = s*step + xa (the next stage's state) and acc = w s (first stage) or acc + w s;
+ * LAST xa = xa + (acc + w s). These are the operations, in the order, of kernels.rk4_period
+ * (k*step + xa; xa += w0 k1 + w1 k2 + w2 k3 + w3 k4, evaluated left to right). */
+enum { STORE, STAGE, LAST };
+typedef struct {
+    int mode, first;
+    double step, w;
+    double *next, *acc, *xa;
+} epilogue;
+
+static const epilogue store = {STORE, 0, 0.0, 0.0, 0, 0, 0};
+
 static inline __attribute__((always_inline)) void
-matvec_lanes(csr m, const double *restrict x, double *restrict out, const double *restrict add,
-             int64_t R)
+finish(const epilogue *e, double *out, int64_t o, lanes s)
 {
-    for (int64_t row = 0; row < m.rows; row++) {
-        const int64_t j0 = m.ptr[row], j1 = m.ptr[row + 1];
-        double *o = out + row * R;
-        const double *a = add ? add + row * R : 0;
+    if (e->mode == STORE) {
+        st(out + o, s);
+    } else if (e->mode == STAGE) {
+        st(e->next + o, s * e->step + ld(e->xa + o));
+        st(e->acc + o, e->first ? e->w * s : ld(e->acc + o) + e->w * s);
+    } else {
+        st(e->xa + o, ld(e->xa + o) + (ld(e->acc + o) + e->w * s));
+    }
+}
+
+static inline __attribute__((always_inline)) void
+finish1(const epilogue *e, double *out, int64_t o, double s)
+{
+    if (e->mode == STORE) {
+        out[o] = s;
+    } else if (e->mode == STAGE) {
+        e->next[o] = s * e->step + e->xa[o];
+        e->acc[o] = e->first ? e->w * s : e->acc[o] + e->w * s;
+    } else {
+        e->xa[o] = e->xa[o] + (e->acc[o] + e->w * s);
+    }
+}
+
+/* s[row, r] = sum_j val[j, r] x[idx[j], r] (+ add[row, r]) for nr rows of k entries each,
+ * every run r, then the epilogue e; the sum is completed before the addend is added.
+ * Inlined with constant k and R where it pays (matvec). */
+static inline __attribute__((always_inline)) void
+rows_of_k(int64_t k, int64_t nr, const int64_t *restrict row, const int64_t *restrict idx,
+          const double *restrict val, const double *restrict x, double *restrict out,
+          const double *restrict add, const epilogue *e, int64_t R)
+{
+    for (int64_t i = 0; i < nr; i++, idx += k, val += k * R) {
+        const int64_t o = row[i] * R;
+        const double *a = add ? add + o : 0;
         int64_t r = 0;
         for (; r + 2 * W <= R; r += 2 * W) { /* two independent chains hide add latency */
             lanes s0 = {0}, s1 = {0};
-            for (int64_t j = j0; j < j1; j++) {
-                const double *v = m.val + j * R + r, *xc = x + m.idx[j] * R + r;
+#pragma GCC unroll 16
+            for (int64_t j = 0; j < k; j++) {
+                const double *v = val + j * R + r, *xc = x + idx[j] * R + r;
                 s0 += ld(v) * ld(xc);
                 s1 += ld(v + W) * ld(xc + W);
             }
@@ -69,40 +116,65 @@ matvec_lanes(csr m, const double *restrict x, double *restrict out, const double
                 s0 += ld(a + r);
                 s1 += ld(a + r + W);
             }
-            st(o + r, s0);
-            st(o + r + W, s1);
+            finish(e, out, o + r, s0);
+            finish(e, out, o + r + W, s1);
         }
         for (; r + W <= R; r += W) {
             lanes s0 = {0};
-            for (int64_t j = j0; j < j1; j++)
-                s0 += ld(m.val + j * R + r) * ld(x + m.idx[j] * R + r);
+            for (int64_t j = 0; j < k; j++)
+                s0 += ld(val + j * R + r) * ld(x + idx[j] * R + r);
             if (a)
                 s0 += ld(a + r);
-            st(o + r, s0);
+            finish(e, out, o + r, s0);
         }
         for (; r < R; r++) {
             double s = 0.0;
-            for (int64_t j = j0; j < j1; j++)
-                s += m.val[j * R + r] * x[m.idx[j] * R + r];
-            o[r] = a ? s + a[r] : s;
+            for (int64_t j = 0; j < k; j++)
+                s += val[j * R + r] * x[idx[j] * R + r];
+            finish1(e, out, o + r, a ? s + a[r] : s);
         }
     }
 }
 
-/* the batch size of ensembles (rig_studies.ensemble.BATCH_RUNS) gets a copy compiled for
- * it: constant strides let the compiler unroll the lanes */
-static void matvec(csr m, const double *restrict x, double *restrict out,
+#define ROWS16(K)                                                                              \
+    case K:                                                                                    \
+        rows_of_k(K, nr, row, idx, val, x, out, add, e, 16);                                  \
+        break;
+
+/* M_r x[:, r] (+ add[:, r]) for every run r, into out or through an RK4 stage epilogue. */
+static void matvec_then(sparse m, const double *restrict x, double *restrict out,
+                        const double *restrict add, const epilogue *e, int64_t R)
+{
+    const int64_t *row = m.row, *idx = m.idx;
+    const double *val = m.val;
+    for (int64_t g = 0; g < m.groups; g++) {
+        const int64_t k = m.group[2 * g], nr = m.group[2 * g + 1];
+        if (R == 16) { /* the ensembles' batch size: constant strides and row lengths */
+            switch (k) {
+                ROWS16(0) ROWS16(1) ROWS16(2) ROWS16(3) ROWS16(4) ROWS16(5) ROWS16(6)
+                ROWS16(7) ROWS16(8) ROWS16(9) ROWS16(10) ROWS16(11) ROWS16(12)
+            default:
+                rows_of_k(k, nr, row, idx, val, x, out, add, e, 16);
+            }
+        } else {
+            rows_of_k(k, nr, row, idx, val, x, out, add, e, R);
+        }
+        row += nr;
+        idx += nr * k;
+        val += nr * k * R;
+    }
+}
+
+/* out[:, r] = M_r x[:, r] (+ add[:, r]) for every run r. */
+static void matvec(sparse m, const double *restrict x, double *restrict out,
                    const double *restrict add, int64_t R)
 {
-    if (R == 16)
-        matvec_lanes(m, x, out, add, 16);
-    else
-        matvec_lanes(m, x, out, add, R);
+    matvec_then(m, x, out, add, &store, R);
 }
 
 /* Nonlinear contact correction g_nl(x) into rows N.. N+2nw of xa, every run: creep
  * saturation (Shen-Hedrick-Elkins) and the flange dead band, as kernels.nonlinear_tail. */
-static void nonlinear_tail(double *restrict xa, const double *restrict zexc, csr wz, int64_t nw,
+static void nonlinear_tail(double *restrict xa, const double *restrict zexc, sparse wz, int64_t nw,
                            int64_t N, double *restrict Z, int64_t R)
 {
     matvec(wz, xa, Z, zexc, R);
@@ -125,22 +197,15 @@ static void nonlinear_tail(double *restrict xa, const double *restrict zexc, csr
     }
 }
 
-/* x' = [A | B_g,nl] [x, g_nl(x)] + cst, every run (kernels.rhs). */
-static void rhs(double *restrict xa, const double *restrict cst, const double *restrict zexc,
-                csr a, csr wz, int64_t nw, int64_t N, int64_t nonlinear, double *restrict Z,
-                double *restrict out, int64_t R)
+/* One RK4 stage: k = x' = [A | B_g,nl] [x, g_nl(x)] + cst at the stage state xs, every run
+ * (kernels.rhs), handed to the stage epilogue e. */
+static void stage(double *restrict xs, const double *restrict cst, const double *restrict zexc,
+                  sparse a, sparse wz, int64_t nw, int64_t N, int64_t nonlinear,
+                  double *restrict Z, const epilogue *e, int64_t R)
 {
     if (nonlinear)
-        nonlinear_tail(xa, zexc, wz, nw, N, Z, R);
-    matvec(a, xa, out, cst, R);
-}
-
-/* out = k * step + xa on the first N rows (an RK4 stage's state). */
-static void stage_state(const double *restrict k, double step, const double *restrict xa,
-                        int64_t n, double *restrict out)
-{
-    for (int64_t i = 0; i < n; i++)
-        out[i] = k[i] * step + xa[i];
+        nonlinear_tail(xs, zexc, wz, nw, N, Z, R);
+    matvec_then(a, xs, 0, cst, e, R);
 }
 
 /* One control period of classic RK4 with S sub-steps and the damper forces F (nd, R) held,
@@ -153,13 +218,13 @@ void rig_rk4_period_runs(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t K,
                          const double *U, const double *bias, double *g_hold, double *scratch,
                          double *ss)
 {
-    const csr a = op(OP_A, meta, ints, vals, R), wz = op(OP_WZ, meta, ints, vals, R);
-    const csr eq = op(OP_EQ, meta, ints, vals, R), uz = op(OP_UZ, meta, ints, vals, R);
-    const csr dtn = op(OP_DTN, meta, ints, vals, R), bg = op(OP_BG, meta, ints, vals, R);
-    const int64_t n = eq.rows, nz = 6 * nw, nu = 3 * nw, NR = N * R;
-    double *xta = scratch, *g = xta + (N + 2 * nw) * R, *cst = g + n * R;
-    double *zx = cst + K * NR, *k1 = zx + K * nz * R, *k2 = k1 + NR, *k3 = k2 + NR;
-    double *k4 = k3 + NR, *Z = k4 + NR;
+    const sparse a = op(OP_A, meta, ints, vals, R), wz = op(OP_WZ, meta, ints, vals, R);
+    const sparse eq = op(OP_EQ, meta, ints, vals, R), uz = op(OP_UZ, meta, ints, vals, R);
+    const sparse dtn = op(OP_DTN, meta, ints, vals, R), bg = op(OP_BG, meta, ints, vals, R);
+    const int64_t n = eq.rows, nz = 6 * nw, nu = 3 * nw, NR = N * R, NA = (N + 2 * nw) * R;
+    /* two stage states (a stage reads one while its epilogue writes the next) */
+    double *xs1 = scratch, *xs2 = xs1 + NA, *g = xs2 + NA, *cst = g + n * R;
+    double *zx = cst + K * NR, *acc = zx + K * nz * R, *Z = acc + NR;
 
     matvec(dtn, F, g_hold, 0, R);
     for (int64_t j = 0; j < K; j++) {
@@ -167,20 +232,19 @@ void rig_rk4_period_runs(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t K,
         matvec(uz, U + j * nu * R, zx + j * nz * R, bias, R);
         matvec(bg, g, cst + j * NR, 0, R);
     }
-    const double hh = 0.5 * h, w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3];
+    const double hh = 0.5 * h;
+    const epilogue e1 = {STAGE, 1, hh, w[0], xs1, acc, xa};
+    const epilogue e2 = {STAGE, 0, hh, w[1], xs2, acc, xa};
+    const epilogue e3 = {STAGE, 0, h, w[2], xs1, acc, xa};
+    const epilogue e4 = {LAST, 0, 0.0, w[3], 0, acc, xa};
     for (int64_t k = 0; k < S; k++) {
         const int64_t ja = K > 1 ? 2 * k : 0, jm = K > 1 ? 2 * k + 1 : 0;
         const int64_t je = K > 1 ? 2 * k + 2 : 0;
-        /* rows N.. of xta (its g_nl) are written by the tail before they are read */
-        rhs(xa, cst + ja * NR, zx + ja * nz * R, a, wz, nw, N, nonlinear, Z, k1, R);
-        stage_state(k1, hh, xa, NR, xta);
-        rhs(xta, cst + jm * NR, zx + jm * nz * R, a, wz, nw, N, nonlinear, Z, k2, R);
-        stage_state(k2, hh, xa, NR, xta);
-        rhs(xta, cst + jm * NR, zx + jm * nz * R, a, wz, nw, N, nonlinear, Z, k3, R);
-        stage_state(k3, h, xa, NR, xta);
-        rhs(xta, cst + je * NR, zx + je * nz * R, a, wz, nw, N, nonlinear, Z, k4, R);
-        for (int64_t i = 0; i < NR; i++)
-            xa[i] += w0 * k1[i] + w1 * k2[i] + w2 * k3[i] + w3 * k4[i];
+        /* rows N.. of a stage state (its g_nl) are written by the tail before they are read */
+        stage(xa, cst + ja * NR, zx + ja * nz * R, a, wz, nw, N, nonlinear, Z, &e1, R);
+        stage(xs1, cst + jm * NR, zx + jm * nz * R, a, wz, nw, N, nonlinear, Z, &e2, R);
+        stage(xs2, cst + jm * NR, zx + jm * nz * R, a, wz, nw, N, nonlinear, Z, &e3, R);
+        stage(xs1, cst + je * NR, zx + je * nz * R, a, wz, nw, N, nonlinear, Z, &e4, R);
     }
     for (int64_t r = 0; r < R; r++)
         ss[r] = 0.0;
@@ -197,9 +261,9 @@ void rig_sensor_values_runs(int64_t R, int64_t nw, int64_t N, int64_t nonlinear,
                             double *xa, const double *g_hold, const double *u,
                             const double *bias, double *scratch, double *acc, double *sr)
 {
-    const csr eq = op(OP_EQ, meta, ints, vals, R), uz = op(OP_UZ, meta, ints, vals, R);
-    const csr sacc = op(OP_SACC, meta, ints, vals, R), sg = op(OP_SG, meta, ints, vals, R);
-    const csr dqv = op(OP_DQV, meta, ints, vals, R), wz = op(OP_WZ, meta, ints, vals, R);
+    const sparse eq = op(OP_EQ, meta, ints, vals, R), uz = op(OP_UZ, meta, ints, vals, R);
+    const sparse sacc = op(OP_SACC, meta, ints, vals, R), sg = op(OP_SG, meta, ints, vals, R);
+    const sparse dqv = op(OP_DQV, meta, ints, vals, R), wz = op(OP_WZ, meta, ints, vals, R);
     double *g = scratch, *zexc = g + eq.rows * R, *Z = zexc + 6 * nw * R;
     double *acc_g = Z + 6 * nw * R;
 

@@ -101,28 +101,38 @@ _sensors = types.ExternalFunction("rig_sensor_values_runs", types.void(_i, _i, _
 
 
 def pack_operators(per_run: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
-    """The operators of a batch for the C kernels: per OP_* slot the CSR of the union
-    sparsity pattern of the runs' matrices (:func:`rig_sim.kernels.union_csr`), packed
-    into (meta (9, 4) int64, ints int64, values (nnz, R)); meta row = (rows, offset of
-    indptr, offset of indices, first value row)."""
+    """The operators of a batch for the C kernels, from each run's matrices in the order of
+    :meth:`rig_sim.simulator.RigSimulator.operator_matrices`: per slot the union sparsity
+    pattern of the runs (:func:`rig_sim.kernels.union_csr`) with its rows grouped by number
+    of entries, packed into (meta (9, 6) int64, ints int64, values (entries, R)); meta row
+    = (rows, groups, offsets of the (k, rows) pairs, the rows and the columns in ints,
+    first value row). Columns stay ascending within a row (the sums' order)."""
     from rig_sim.kernels import union_csr
 
     meta, ints, values = [], [], []
     n_int = n_val = 0
     for mats in zip(*per_run, strict=True):
         ptr, idx, val = union_csr(list(mats))
-        meta.append((ptr.size - 1, n_int, n_int + ptr.size, n_val))
-        ints += [ptr, idx]
-        values.append(val)
-        n_int += ptr.size + idx.size
-        n_val += val.shape[0]
+        counts = np.diff(ptr)
+        rows = np.argsort(counts, kind="stable")
+        k, n_rows = np.unique(counts[rows], return_counts=True)
+        entries = np.concatenate([np.arange(ptr[r], ptr[r + 1]) for r in rows] or [[]])
+        entries = entries.astype(np.int64)
+        groups = np.column_stack([k, n_rows]).ravel()
+        meta.append((counts.size, k.size, n_int, n_int + groups.size,
+                     n_int + groups.size + rows.size, n_val))  # fmt: skip
+        ints += [groups, rows, idx[entries]]
+        values.append(val[entries])
+        n_int += groups.size + rows.size + entries.size
+        n_val += entries.size
     return (np.array(meta, dtype=np.int64), np.concatenate(ints).astype(np.int64),
             np.ascontiguousarray(np.concatenate(values)))  # fmt: skip
 
 
 def rk4_scratch_size(N: int, nw: int, n: int, K: int, R: int) -> int:
-    """Floats of scratch :func:`rk4_period_runs` needs (xta, g, cst, zx, k1..k4, Z)."""
-    return R * ((N + 2 * nw) + n + K * N + K * 6 * nw + 4 * N + 6 * nw)
+    """Floats of scratch :func:`rk4_period_runs` needs (two stage states, g, cst, zx, the
+    weighted sum of the stages, Z)."""
+    return R * (2 * (N + 2 * nw) + n + K * N + K * 6 * nw + N + 6 * nw)
 
 
 def sensor_scratch_size(nw: int, n: int, n_acc: int, R: int) -> int:

@@ -24,7 +24,7 @@ import math
 import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -69,23 +69,18 @@ def _damper_side(dmp, law, acc, stroke, rate, force, accel, vel, demand):
     (inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj) = dmp[2]
     cp, alpha_c, a1_c, a2_c, eh = dmp[3]
     m, model = dmp[4]
-    strategy, on_off, cap, gains = law
+    hybrid, on_off, cap, gains = law
     R, nd = force.shape
     nb = Mb.shape[1]
     for r in range(R):
         dk.sensor_map(acc[r, :nb], acc[r, nb:], Mb, Mc, accel[r])
     dk.biquad(accel.ravel(), s1.ravel(), s2.ravel(), b0, b1, b2, a1, a2, vel.ravel())
     for r in range(R):
-        alpha, c_sky, c_g, imax_ctrl, i_fixed = gains[r]
-        if strategy[r] == 3:
-            dk.hybrid_current(
-                vel[r, :nd], vel[r, nd:], rate[r], alpha, c_sky, c_g, on_off[r], imax_ctrl,
-                cap[r], imax_ctrl, inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj,
-                demand[r], cmd[r],
-            )  # fmt: skip
-        else:
+        if not hybrid[r]:
             for i in range(nd):
-                cmd[r, i] = i_fixed
+                cmd[r, i] = gains[r, 4]  # a fixed-current strategy
+    dk.hybrid_current_rows(vel, rate, hybrid, gains, on_off, cap, inv_dv, nv, f_lo, d_lo, span,
+                           d_span, nf, inv, dj, demand, cmd)  # fmt: skip
     flat_cmd = cmd.ravel()
     for i in range(flat_cmd.size):
         flat_cmd[i] = min(max(flat_cmd[i], 0.0), imax_drv)
@@ -122,7 +117,7 @@ def _record(rec, row, r, xa, n, acc, force, coil, contact, u):
         rec_cur[r, row, i] = coil[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
     """Steps k0 .. k0 + n_steps - 1 of a batch of R >= 2 runs: the damper side of all runs,
     one batched RK4 period and the sensors of all runs (see module docstring).
@@ -183,7 +178,7 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
     status[0] = k0 + n_steps
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _loop_one(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
     """:func:`_loop` for a single run, with the simulator's own (scalar) kernels: the
     batched kernels pay per-lane overhead that only a batch amortises."""
@@ -290,27 +285,32 @@ def _shared_damper_side(loop: DirectLoop) -> tuple:
     )  # fmt: skip
 
 
-def _fingerprint(value) -> tuple | bytes | float | int:
+def _fingerprint(value, seen: dict[int, tuple]) -> tuple | float | int:
+    """A hashable, content-equal key of nested tuples of arrays and numbers. ``seen`` keeps
+    each array's key, with the array so that its id is not reused (the runs share their
+    force-current tables, ~1 MB: their bytes are copied once)."""
     if isinstance(value, np.ndarray):
-        return (value.shape, value.tobytes())
+        if id(value) not in seen:
+            seen[id(value)] = (value, (value.shape, value.dtype.str, value.tobytes()))
+        return seen[id(value)][1]
     if isinstance(value, tuple):
-        return tuple(_fingerprint(v) for v in value)
+        return tuple(_fingerprint(v, seen) for v in value)
     return value
 
 
-def _batch_key(loop: DirectLoop) -> tuple:
+def _batch_key(loop: DirectLoop, seen: dict[int, tuple]) -> tuple:
     """Runs with equal keys share one batch: same state layout, sub-steps, excitation on or
     off, and the same damper-side parameters (the laws' gains may differ)."""
     sim = loop.rig.simulator
     m = sim._mats
     layout = (sim._N, sim._nw, sim._n, int(m["substeps"]), float(m["h"]), m["Sacc"].shape)
     return (*layout, sim.nonlinear_contact, bool(sim._exc_active),
-            _fingerprint(_shared_damper_side(loop)))  # fmt: skip
+            _fingerprint(_shared_damper_side(loop), seen))  # fmt: skip
 
 
 def _law(loops: Sequence[DirectLoop]) -> tuple:
-    """Per-run law: strategy code, on-off variant, current cap, (alpha, skyhook and
-    groundhook gains, law's max current, fixed current)."""
+    """Per-run law: hybrid (else a fixed current), on-off variant, current cap, (alpha,
+    skyhook and groundhook gains, law's max current, fixed current)."""
     strategy, on_off, cap, gains = [], [], [], []
     for loop in loops:
         ctrl = loop.controller.controller
@@ -321,7 +321,7 @@ def _law(loops: Sequence[DirectLoop]) -> tuple:
         cap.append(bool(ctrl._cap_current))
         gains.append((ctrl.effective_alpha(), ctrl.skyhook_damping_ns_per_m,
                       ctrl.groundhook_damping_ns_per_m, ctrl.max_current_a, fixed))  # fmt: skip
-    return (np.array(strategy, dtype=np.int64), np.array(on_off, dtype=np.bool_),
+    return (np.array(strategy, dtype=np.int64) == 3, np.array(on_off, dtype=np.bool_),
             np.array(cap, dtype=np.bool_), np.array(gains, dtype=float))  # fmt: skip
 
 
@@ -344,13 +344,21 @@ def _damper_state(loops: Sequence[DirectLoop]) -> tuple:
     )  # fmt: skip
 
 
+@njit(cache=True)
+def _distance_track(d0: float, step: float, out: np.ndarray) -> float:
+    """out[k] = roller distance before step k, accumulated one step at a time as the
+    simulator does it (so the same bits); returns the distance after the last step."""
+    d = d0
+    for k in range(out.size):
+        out[k] = d
+        d += step
+    return d
+
+
 def _distances(sim, n_steps: int) -> np.ndarray:
-    """Roller distance before each step, accumulated as the simulator does it."""
+    """Roller distance before each of the next ``n_steps`` steps."""
     dist = np.empty(n_steps)
-    d = sim.distance_m
-    for k in range(n_steps):
-        dist[k] = d
-        d += sim.speed_mps * sim.control_period_s
+    _distance_track(sim.distance_m, sim.speed_mps * sim.control_period_s, dist)
     return dist
 
 
@@ -370,8 +378,9 @@ def fused_runs(loops: Sequence[DirectLoop], n_steps: int, record_every: int = 1,
     for loop in loops:
         _check_fresh(loop)
     groups: dict[tuple, list[int]] = {}
+    seen: dict[int, tuple] = {}
     for i, loop in enumerate(loops):
-        groups.setdefault(_batch_key(loop), []).append(i)
+        groups.setdefault(_batch_key(loop, seen), []).append(i)
     results: list[RunResult | None] = [None] * len(loops)
     size = BATCH_RUNS if native.AVAILABLE else 1  # without the C kernels: one run at a time
     for members in groups.values():
@@ -504,8 +513,8 @@ def _write_back(loop: DirectLoop, r: int, state: tuple, done: int, xa, force, g_
     sim._g_hold[:] = g_hold
     sim.step_index += done
     sim.time_s = sim.step_index * sim.control_period_s
-    for _ in range(done):
-        sim.distance_m += sim.speed_mps * sim.control_period_s
+    sim.distance_m = _distance_track(sim.distance_m, sim.speed_mps * sim.control_period_s,
+                                     np.empty(done))  # fmt: skip
     if done:
         if sim._exc_active:
             sim._u_now = np.array(u_now)
@@ -603,12 +612,6 @@ def _run_chunk(args) -> list[RunResult]:
     return fused_runs(loops, n_steps, record_every)
 
 
-def _warm() -> None:
-    """Load the cached compiled loops (single run and batch) in a worker before it is timed."""
-    _run_chunk(([None], 2, 1, None))
-    _run_chunk(([None, None], 2, 1, None))
-
-
 def run_ensemble(
     parameter_sets: Sequence[Mapping[str, Mapping[str, Any]] | None],
     n_steps: int,
@@ -619,9 +622,11 @@ def run_ensemble(
 ) -> list[RunResult]:
     """Run independent direct runs, one per override set, and return their results in order.
 
-    ``workers=1``: in this process; ``None``: one process per core (``os.cpu_count()``),
-    runs split into contiguous chunks of up to ``BATCH_RUNS``. Each run is deterministic,
-    so results do not depend on ``workers``.
+    ``workers=1``: in this thread; ``None``: one worker thread per core (``os.cpu_count()``).
+    The runs go in chunks of up to ``BATCH_RUNS``: this thread builds a chunk (Python,
+    under the GIL) while the workers advance the earlier ones in the compiled loop, which
+    releases the GIL; the results stay in this process, so nothing is pickled. Each run is
+    deterministic, so results do not depend on ``workers``.
     """
     sets = list(parameter_sets)
     n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
@@ -629,17 +634,13 @@ def run_ensemble(
         raise ValueError(f"workers={workers!r}: must be >= 1")
     if n_workers == 1 or len(sets) <= 1:
         return _run_chunk((sets, n_steps, record_every, parameter_file))
-    n_workers = min(n_workers, len(sets))
-    # batch-sized chunks, handed out as workers free up (a worker slowed by other jobs
-    # does fewer of them)
     size = max(1, min(BATCH_RUNS, math.ceil(len(sets) / n_workers)))
-    chunks = [(sets[a : a + size], n_steps, record_every, parameter_file)
-              for a in range(0, len(sets), size)]  # fmt: skip
-    with ProcessPoolExecutor(max_workers=n_workers, initializer=_warm) as pool:
-        out: list[RunResult] = []
-        for part in pool.map(_run_chunk, chunks):
-            out.extend(part)
-    return out
+    with parsed_once(), ThreadPoolExecutor(max_workers=n_workers) as pool:
+        futures = []
+        for a in range(0, len(sets), size):
+            loops = [DirectLoop(loop_parameters(parameter_file, s)) for s in sets[a : a + size]]
+            futures.append(pool.submit(fused_runs, loops, n_steps, record_every))
+        return [res for future in futures for res in future.result()]
 
 
 def monte_carlo_sets(n: int, seed: int = 0) -> list[dict[str, dict[str, Any]]]:
