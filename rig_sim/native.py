@@ -126,7 +126,28 @@ def pack_operators(per_run: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, .
         n_int += groups.size + rows.size + entries.size
         n_val += entries.size
     return (np.array(meta, dtype=np.int64), np.concatenate(ints).astype(np.int64),
-            np.ascontiguousarray(np.concatenate(values)))  # fmt: skip
+            aligned(np.concatenate(values)))  # fmt: skip
+
+
+ALIGN = 64  # bytes: a cache line and one 8-run vector (an unaligned one spans two lines)
+
+
+def aligned_zeros(shape: int | tuple[int, ...]) -> np.ndarray:
+    """A C-contiguous float64 array of zeros starting on an ``ALIGN``-byte boundary. The
+    kernels' vector loads are then aligned for batches of a multiple of 8 runs, which
+    measured ~18 % faster than numpy's 16-byte-aligned arrays (docs/performance.md)."""
+    shape = (shape,) if isinstance(shape, int) else tuple(shape)
+    size = int(np.prod(shape)) * 8
+    buf = np.zeros(size + ALIGN, dtype=np.uint8)
+    start = -buf.ctypes.data % ALIGN
+    return buf[start : start + size].view(np.float64).reshape(shape)
+
+
+def aligned(array: np.ndarray) -> np.ndarray:
+    """An aligned float64 copy of ``array`` (see :func:`aligned_zeros`)."""
+    out = aligned_zeros(np.shape(array))
+    out[...] = array
+    return out
 
 
 def rk4_scratch_size(N: int, nw: int, n: int, K: int, R: int) -> int:

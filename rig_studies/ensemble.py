@@ -435,17 +435,18 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
     else:
         ops = native.pack_operators([sim.operator_matrices() for sim in sims])
 
-        def cols(arrays) -> np.ndarray:
-            return np.ascontiguousarray(np.stack([np.asarray(a, dtype=float) for a in arrays], -1))
+        def cols(arrays) -> np.ndarray:  # run axis last, aligned for the C kernels
+            return native.aligned(np.stack([np.asarray(a, dtype=float) for a in arrays], -1))
 
         xa = cols([sim._xa for sim in sims])
         force = cols([sim._force for sim in sims])
         g_hold = cols([sim._g_hold for sim in sims])  # -D^T F, written by each RK4 period
         u_now_b = cols([np.ravel(sim._u_now) for sim in sims])
-        rk_scratch = np.zeros(native.rk4_scratch_size(N, nw, n, K, R))
-        sens_scratch = np.zeros(native.sensor_scratch_size(nw, n, n_acc, R))
-        rig = (xa, force, g_hold, u_now_b, np.zeros((n_acc, R)), np.zeros((2 * nd, R)), ops,
-               cols([m["bias"] for m in mats]), rk_scratch, sens_scratch, np.zeros(R),
+        rk_scratch = native.aligned_zeros(native.rk4_scratch_size(N, nw, n, K, R))
+        sens_scratch = native.aligned_zeros(native.sensor_scratch_size(nw, n, n_acc, R))
+        rig = (xa, force, g_hold, u_now_b, native.aligned_zeros((n_acc, R)),
+               native.aligned_zeros((2 * nd, R)), ops, cols([m["bias"] for m in mats]),
+               rk_scratch, sens_scratch, np.zeros(R),
                (nw, N, n, S), h, mats[0]["rk4_weights"], bool(s0.nonlinear_contact))  # fmt: skip
 
         def advance(k0: int, steps: int, U: np.ndarray) -> None:
@@ -460,11 +461,11 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
     for k0 in range(0, n_steps, chunk_steps):
         steps = min(chunk_steps, n_steps - k0)
         if exc:
-            U_chunk = np.empty((steps, K, 3 * nw, R))
+            U_chunk = native.aligned_zeros((steps, K, 3 * nw, R))
             for r, sim in enumerate(sims):
                 U_chunk[..., r] = sim.excitation_inputs(dists[r][k0 : k0 + steps], tau)
         else:
-            U_chunk = np.zeros((1, 1, 3 * nw, R))
+            U_chunk = native.aligned_zeros((1, 1, 3 * nw, R))
         advance(k0, steps, U_chunk)
         if status[1] >= 0:
             break
