@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 # layout of the large-scale coefficient vector (see MRDamperBank._pack)
@@ -234,25 +235,35 @@ def hybrid_current_rows(
 
 
 @njit(cache=True, error_model="numpy")
-def sensor_map(bogie, carbody, Mb, Mc, accel):
-    """accel = [Mc carbody, Mb bogie] (per-damper carbody and bogie accelerations).
-
-    Returns False if any value is non-finite (the sample is then rejected)."""
+def sensor_map_rows(sensors, nb, Mb, Mc, accel):
+    """accel[r] = [Mc carbody_r, Mb bogie_r] (per-damper carbody and bogie accelerations)
+    for each row r of sensors = [bogie (nb), carbody] (one row per controller; ensembles
+    pass a batch). Returns False if any value is non-finite (the sample is then rejected)."""
     nd = Mb.shape[0]
     s = 0.0
-    for r in range(nd):
-        acc = 0.0
-        for c in range(carbody.size):
-            acc += Mc[r, c] * carbody[c]
-        accel[r] = acc
-        s += acc
-    for r in range(nd):
-        acc = 0.0
-        for c in range(bogie.size):
-            acc += Mb[r, c] * bogie[c]
-        accel[nd + r] = acc
-        s += acc
+    for row in range(sensors.shape[0]):
+        for r in range(nd):
+            acc = 0.0
+            for c in range(Mc.shape[1]):
+                acc += Mc[r, c] * sensors[row, nb + c]
+            accel[row, r] = acc
+            s += acc
+        for r in range(nd):
+            acc = 0.0
+            for c in range(nb):
+                acc += Mb[r, c] * sensors[row, c]
+            accel[row, nd + r] = acc
+            s += acc
     return math.isfinite(s)
+
+
+@njit(cache=True, error_model="numpy")
+def sensor_map(bogie, carbody, Mb, Mc, accel):
+    """:func:`sensor_map_rows` of one controller's readings."""
+    sensors = np.empty((1, bogie.size + carbody.size))
+    sensors[0, : bogie.size] = bogie
+    sensors[0, bogie.size :] = carbody
+    return sensor_map_rows(sensors, bogie.size, Mb, Mc, accel.reshape((1, accel.size)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -279,8 +290,6 @@ def warm_up() -> None:
     node's first control period does not wait for the JIT."""
     if _WARM[0]:
         return
-    import numpy as np
-
     a, b, c, d, e, f = (np.zeros(2) for _ in range(6))
     one = np.ones(1)
     cp = np.ones(15)

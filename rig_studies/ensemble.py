@@ -72,8 +72,7 @@ def _damper_side(dmp, law, acc, stroke, rate, force, accel, vel, demand):
     hybrid, on_off, cap, gains = law
     R, nd = force.shape
     nb = Mb.shape[1]
-    for r in range(R):
-        dk.sensor_map(acc[r, :nb], acc[r, nb:], Mb, Mc, accel[r])
+    dk.sensor_map_rows(acc, nb, Mb, Mc, accel)
     dk.biquad(accel.ravel(), s1.ravel(), s2.ravel(), b0, b1, b2, a1, a2, vel.ravel())
     for r in range(R):
         if not hybrid[r]:
