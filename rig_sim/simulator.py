@@ -32,6 +32,7 @@ computed for step k acts during step k+1.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from typing import Protocol
@@ -87,6 +88,26 @@ _INTEGRATORS = ("exponential", "etd2", "rk4")
 _RK4_LIMIT = 2.5  # |lambda|·h bound inside the RK4 stability region (real-axis limit 2.785)
 
 
+_MODELS: dict[tuple, LateralModel] = {}
+
+
+def _shared_model(vehicle: Vehicle, mr_dampers: bool) -> LateralModel:
+    """``build_model(vehicle, mr_dampers=...)``, one per distinct vehicle and process.
+
+    Assembly costs ~0.85 ms, a third of building a run, and an ensemble builds many runs of
+    one vehicle. Sharing is safe: a LateralModel is not changed after assembly (its cache
+    only holds matrices derived from it, keyed by speed), and the simulator only reads it.
+    """
+    key = (vehicle.name, json.dumps(vehicle.topology, sort_keys=True, default=str),
+           tuple(sorted(vehicle.params.items())), bool(mr_dampers))  # fmt: skip
+    model = _MODELS.get(key)
+    if model is None:
+        if len(_MODELS) >= 32:
+            _MODELS.clear()
+        model = _MODELS[key] = build_model(vehicle, mr_dampers=mr_dampers)
+    return model
+
+
 class RigSimulator:
     """Vehicle on the rollers, stepped one control period at a time (see module docstring)."""
 
@@ -114,7 +135,7 @@ class RigSimulator:
         if integrator not in _INTEGRATORS:
             raise ValueError(f"integrator must be one of {_INTEGRATORS}, got {integrator!r}")
         self.vehicle = vehicle
-        self.model: LateralModel = build_model(vehicle, mr_dampers=mr_dampers)
+        self.model: LateralModel = _shared_model(vehicle, mr_dampers)
         m = self.model
         self.control_period_s = float(control_period_s)
         self.physics_substeps = physics_substeps
