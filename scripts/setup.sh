@@ -36,6 +36,12 @@ if not ((3, 10) <= sys.version_info[:2] <= (3, 13)):
              "set PYTHON=/path/to/python3.X")
 PY
 
+STEP="check for a C compiler"
+# not fatal: without one, ensembles run one run at a time (rig_sim/native.py)
+if ! command -v "${CC:-cc}" >/dev/null 2>&1 && ! command -v gcc >/dev/null 2>&1; then
+  say "WARNING: no C compiler (cc/gcc): batched ensembles will run one run at a time; install gcc"
+fi
+
 STEP="create virtual environment $VENV"
 if [[ ! -x "$VENV/bin/python" ]]; then
   say "creating $VENV with $("$PYTHON" --version)"
