@@ -179,8 +179,9 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def _loop_one(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
-    """:func:`_loop` for a single run, with the simulator's own (scalar) kernels: the
-    batched kernels pay per-lane overhead that only a batch amortises."""
+    """:func:`_loop` for a single run with the simulator's own numba kernels, for when the
+    C kernels are not available (with them, a run alone is a batch of one: the C RK4
+    period is ~1.6x faster than the numba one even at one lane)."""
     (xa, xta, force, DTn, g_hold, Eq, Uz, bias, Bg, Sacc, Sg, Dqv, Z, work, w, u_now) = rig[0]
     (ap, ai, av, zp, zi, zv) = rig[1]
     nw, N, n, S = rig[2]
@@ -416,7 +417,7 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
         )
     )
     status = np.array([0, -1], dtype=np.int64)
-    if R == 1:
+    if R == 1 and not native.AVAILABLE:
         m = mats[0]
         u_now = np.array(np.ravel(s0._u_now), dtype=float)
         rig1 = (
