@@ -185,12 +185,15 @@ static void nonlinear_tail(double *restrict xa, const double *restrict zexc, spa
         double *gx = xa + (N + i) * R, *gy = xa + (N + nw + i) * R;
         for (int64_t r = 0; r < R; r++) {
             const double u = sqrt(za[r] * za[r] + zb[r] * zb[r]);
-            const double uc = u < 3.0 ? u : 3.0;
-            const double um = u > 3.0 ? u : 3.0;
+            /* min(u, 3), max(u, 3), max(zp, 0), min(zm, 0) as numba evaluates them (the
+             * same NaN and signed-zero results): min(a, b) = b < a ? b : a, and
+             * max(a, b) = b > a ? b : a */
+            const double uc = 3.0 < u ? 3.0 : u;
+            const double um = 3.0 > u ? 3.0 : u;
             double t = (uc - 9.0) * uc;
             t += 27.0 / um;
             t -= 9.0;
-            const double fa = (zp[r] > 0.0 ? zp[r] : 0.0) + (zm[r] < 0.0 ? zm[r] : 0.0);
+            const double fa = (0.0 > zp[r] ? 0.0 : zp[r]) + (0.0 < zm[r] ? 0.0 : zm[r]);
             gx[r] = t * zx[r] - fa;
             gy[r] = t * zy[r];
         }
@@ -212,7 +215,7 @@ static void stage(double *restrict xs, const double *restrict cst, const double 
  * for R runs (kernels.rk4_period). U: excitation at the K stage times (K, 3nw, R); K = 1:
  * one row for all stages. g_hold (n, R) receives -D^T F. ss[r] = x.x of run r afterwards
  * (non-finite: run r blew up). scratch: at least rig_sim.native.rk4_scratch_size floats. */
-void rig_rk4_period_runs(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t K, double h,
+void rig_rk4_period_runs_v1(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t K, double h,
                          const double *w, int64_t nonlinear, const int64_t *meta,
                          const int64_t *ints, const double *vals, double *xa, const double *F,
                          const double *U, const double *bias, double *g_hold, double *scratch,
@@ -256,7 +259,7 @@ void rig_rk4_period_runs(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t K,
 /* Sensors of R runs (kernels.sensor_values): accelerometers acc = Sacc [x, g_nl] + Sg g with
  * g = g_hold + Eq u, strokes and stroke rates sr = Dqv x. u: (3nw, R). scratch: at least
  * rig_sim.native.sensor_scratch_size floats. */
-void rig_sensor_values_runs(int64_t R, int64_t nw, int64_t N, int64_t nonlinear,
+void rig_sensor_values_runs_v1(int64_t R, int64_t nw, int64_t N, int64_t nonlinear,
                             const int64_t *meta, const int64_t *ints, const double *vals,
                             double *xa, const double *g_hold, const double *u,
                             const double *bias, double *scratch, double *acc, double *sr)

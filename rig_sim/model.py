@@ -349,8 +349,9 @@ class LateralModel:
     def state_matrix(self, speed_mps: float) -> np.ndarray:
         """First-order A(V) for x = [q, q', zm] (seed 000 Eq. 2.17–2.19 plus Maxwell states)."""
         key = ("A", float(speed_mps))
-        if key in self._cache:
-            return self._cache[key]
+        cached = self._cache.get(key)  # (one lookup: another thread may clear the cache)
+        if cached is not None:
+            return cached
         n, m = self.n_dof, self.n_internal
         minv = 1.0 / self._static["mass"]
         K = self.stiffness_matrix(speed_mps)

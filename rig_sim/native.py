@@ -41,7 +41,8 @@ def _cpu_key() -> str:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:
         return platform.processor() or platform.machine()
-    keep = [line for line in text.splitlines() if line.startswith(("model name", "flags"))]
+    keys = ("model name", "flags", "Features", "CPU implementer", "CPU part", "CPU variant")
+    keep = [line for line in text.splitlines() if line.startswith(keys)]
     return "\n".join(sorted(set(keep)))
 
 
@@ -93,11 +94,16 @@ if not AVAILABLE and os.environ.get("RIG_NATIVE", "1") != "0":
     print(f"rig_sim.native: batched C kernels unavailable ({WHY_NOT}); ensembles run one "
           "run at a time", file=sys.stderr)  # fmt: skip
 
+# The symbols carry the C signature's version: numba's on-disk cache of a function that
+# calls them (ensemble._loop) does not see edits to this file or the C file, so a changed
+# signature must get a new name (a stale cached caller then fails to link, not corrupt).
 _p, _i, _f = types.voidptr, types.int64, types.float64
 _rk4 = types.ExternalFunction(
-    "rig_rk4_period_runs", types.void(_i, _i, _i, _i, _i, _f, *(_p,) * 12)
+    "rig_rk4_period_runs_v1", types.void(_i, _i, _i, _i, _i, _f, _p, _i, *(_p,) * 10)
 )
-_sensors = types.ExternalFunction("rig_sensor_values_runs", types.void(_i, _i, _i, _i, *(_p,) * 10))
+_sensors = types.ExternalFunction(
+    "rig_sensor_values_runs_v1", types.void(_i, _i, _i, _i, *(_p,) * 10)
+)
 
 
 def pack_operators(per_run: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:

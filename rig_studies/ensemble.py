@@ -118,7 +118,7 @@ def _record(rec, row, r, xa, n, acc, force, coil, contact, u):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
-    """Steps k0 .. k0 + n_steps - 1 of a batch of R >= 2 runs: the damper side of all runs,
+    """Steps k0 .. k0 + n_steps - 1 of a batch of R >= 1 runs: the damper side of all runs,
     one batched RK4 period and the sensors of all runs (see module docstring).
 
     ``rig`` = (xa, force, g_hold, u_now, acc, sr, ops, bias, rk_scratch, sens_scratch, ss,
@@ -648,12 +648,18 @@ def run_ensemble(
     if n_workers == 1 or len(sets) <= 1:
         return _run_chunk((sets, n_steps, record_every, parameter_file))
     size = max(1, min(BATCH_RUNS, math.ceil(len(sets) / n_workers)))
-    with parsed_once(), ThreadPoolExecutor(max_workers=n_workers) as pool:
-        futures = []
-        for a in range(0, len(sets), size):
-            loops = [DirectLoop(loop_parameters(parameter_file, s)) for s in sets[a : a + size]]
-            futures.append(pool.submit(fused_runs, loops, n_steps, record_every))
-        return [res for future in futures for res in future.result()]
+    with ThreadPoolExecutor(max_workers=n_workers) as pool:
+        try:
+            futures = []
+            for a in range(0, len(sets), size):
+                with parsed_once():  # (only this thread parses YAML)
+                    loops = [DirectLoop(loop_parameters(parameter_file, s))
+                             for s in sets[a : a + size]]  # fmt: skip
+                futures.append(pool.submit(fused_runs, loops, n_steps, record_every))
+            return [res for future in futures for res in future.result()]
+        except BaseException:  # a bad set, a blown-up run, Ctrl-C: drop the queued chunks
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
 
 
 def monte_carlo_sets(n: int, seed: int = 0) -> list[dict[str, dict[str, Any]]]:
