@@ -116,9 +116,13 @@ def ensemble_throughput(n_runs: int, seconds: float, repeats: int) -> dict[str, 
     cores = os.cpu_count() or 1
     run_ensemble(sets[:4], 2, workers=1)  # load the compiled loops in this process
 
+    cpu_rates: list[float] = []
+
     def rate(workers: int) -> float:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         run_ensemble(sets, n_steps, workers=workers, record_every=10)
+        if workers > 1:  # the workers are threads: the process's CPU time covers them
+            cpu_rates.append(n_runs * seconds / (time.process_time() - c0))
         return n_runs * seconds / (time.perf_counter() - t0)
 
     def one_at_a_time() -> float:
@@ -132,6 +136,7 @@ def ensemble_throughput(n_runs: int, seconds: float, repeats: int) -> dict[str, 
     return {
         "ensemble_1proc": _median(lambda: rate(1), repeats),
         "ensemble_all": _median(lambda: rate(cores), repeats),
+        "ensemble_cpu": float(np.median(cpu_rates)) * cores,
         "ensemble_unbatched": _median(one_at_a_time, 1),
         "cores": cores,
         "ensemble_runs": n_runs,
@@ -235,6 +240,8 @@ def rows(r: dict[str, float]) -> list[tuple[str, str, str]]:
          f"{r['numpy_step_rtf']:.1f}x old numpy RK4 step"),
         (f"ensemble {int(r['ensemble_runs'])} runs x {r['ensemble_seconds']:g} s, "
          f"all {c} cores [sim-s/wall-s]", f"{r['ensemble_all']:.0f}", "target 1000"),
+        ("same, per CPU-second of the process x cores (load-independent)",
+         f"{r['ensemble_cpu']:.0f}", "estimate for an idle machine"),
         ("same, in one process (batches of 16 runs)", f"{r['ensemble_1proc']:.0f}",
          f"{r['ensemble_unbatched']:.0f} one run at a time"),
         ("critical-speed sweep, eigen-solves per second", f"{r['eig_per_s']:.0f}",
