@@ -609,20 +609,16 @@ def parsed_once() -> Iterator[None]:
         yaml.safe_load = original
 
 
+def _build_loops(sets, parameter_file: str | None) -> list[DirectLoop]:
+    """Fresh DirectLoops, one per override set, each YAML text parsed once (parsed_once)."""
+    with parsed_once():
+        return [DirectLoop(loop_parameters(parameter_file, s)) for s in sets]
+
+
 def run_one(overrides: Mapping[str, Mapping[str, Any]] | None, n_steps: int,
             record_every: int = 1, parameter_file: str | None = None) -> RunResult:  # fmt: skip
     """Build one direct run from ``loop_parameters(parameter_file, overrides)`` and run it."""
-    with parsed_once():
-        loop = DirectLoop(loop_parameters(parameter_file, overrides))
-    return fused_run(loop, n_steps, record_every)
-
-
-def _run_chunk(args) -> list[RunResult]:
-    """Build the runs of one chunk and advance them as batches (:func:`fused_runs`)."""
-    sets, n_steps, record_every, parameter_file = args
-    with parsed_once():
-        loops = [DirectLoop(loop_parameters(parameter_file, s)) for s in sets]
-    return fused_runs(loops, n_steps, record_every)
+    return fused_run(_build_loops([overrides], parameter_file)[0], n_steps, record_every)
 
 
 def run_ensemble(
@@ -646,15 +642,13 @@ def run_ensemble(
     if n_workers < 1:
         raise ValueError(f"workers={workers!r}: must be >= 1")
     if n_workers == 1 or len(sets) <= 1:
-        return _run_chunk((sets, n_steps, record_every, parameter_file))
+        return fused_runs(_build_loops(sets, parameter_file), n_steps, record_every)
     size = max(1, min(BATCH_RUNS, math.ceil(len(sets) / n_workers)))
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
         try:
             futures = []
-            for a in range(0, len(sets), size):
-                with parsed_once():  # (only this thread parses YAML)
-                    loops = [DirectLoop(loop_parameters(parameter_file, s))
-                             for s in sets[a : a + size]]  # fmt: skip
+            for a in range(0, len(sets), size):  # (only this thread parses YAML)
+                loops = _build_loops(sets[a : a + size], parameter_file)
                 futures.append(pool.submit(fused_runs, loops, n_steps, record_every))
             return [res for future in futures for res in future.result()]
         except BaseException:  # a bad set, a blown-up run, Ctrl-C: drop the queued chunks
