@@ -11,10 +11,14 @@
    ``RIG_EXECUTOR=lane``) and, once, both on rclpy's SingleThreadedExecutor
    (``RIG_EXECUTOR=rclpy``) for comparison.
 2. Real time at 500 Hz and 1 kHz: deadline misses and period error (p50/p99/max) of
-   rig_sim's own steps over ``--duration`` seconds, with the controller and driver up;
-   beside the machine's pacing floor: a bare thread with the same scheduling and the same
-   RealtimeSchedule, doing nothing but wake on time. Both rates with rig_sim's default
-   (normal scheduling), and 1 kHz once more with ``realtime_priority: 50`` (SCHED_FIFO).
+   rig_sim's own steps over ``--duration`` seconds, with the controller and driver up,
+   beside two baselines run just before it with the same rate, scheduling and CPUs:
+   the raw rclpy relay ring paced like rig_sim (prebuilt messages, no physics, no
+   control: what rclpy itself manages at that rate) and the machine's pacing floor (a
+   bare thread on the same RealtimeSchedule, doing nothing but wake on time). Both rates
+   with the defaults, then 1 kHz with ``cpu_affinity``: rig_sim on one CPU and
+   damper_ctrl and current_driver on another (normal scheduling), and rig_sim on one CPU
+   with ``realtime_priority: 50`` (SCHED_FIFO), the peers free.
 Every participant uses its own ROS_DOMAIN_ID and loopback-only discovery.
 """
 
@@ -49,46 +53,59 @@ def _env(domain_id: int, executor: str = "lane") -> dict[str, str]:
     return env
 
 
-def raw_floor(steps: int, executor: str = "lane") -> float:
-    """Round trips per second of three bare relays over the loop's three hops."""
+RING = (  # (in type, in topic, out type, out topic) of each hop after the origin
+    ("RigSensors", "/b/sensors", "DamperCurrent", "/b/cmd"),
+    ("DamperCurrent", "/b/cmd", "DamperForce", "/b/force"),
+)
+
+
+def _relay_ring(origin_args: list[str], executor: str, cpus=("", "", ""), timeout_s=600.0):
+    """Run the origin (publishes /b/sensors, takes /b/force) and the two relays; its stdout.
+    ``cpus``: the processes' CPU lists, in rig_sim, damper_ctrl, current_driver order."""
     domain_id = reserve_domain_id(150, 200)
-    ring = [
-        ("RigSensors", "/b/sensors", "DamperCurrent", "/b/cmd"),
-        ("DamperCurrent", "/b/cmd", "DamperForce", "/b/force"),
-    ]
+    relay = [sys.executable, "-m", "bench.ros_relay"]
     try:
         env = _env(domain_id, executor)
         relays = [
-            subprocess.Popen([sys.executable, "-m", "bench.ros_relay", *hop], env=env, cwd=REPO)
-            for hop in ring
+            subprocess.Popen([*relay, *hop, "--cpus", cpu], env=env, cwd=REPO)
+            for hop, cpu in zip(RING, cpus[1:], strict=True)
         ]
         origin = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "bench.ros_relay",
-                "DamperForce",
-                "/b/force",
-                "RigSensors",
-                "/b/sensors",
-                "--origin",
-                str(steps),
-            ],
+            [*relay, "DamperForce", "/b/force", "RigSensors", "/b/sensors"]
+            + ["--cpus", cpus[0], *origin_args],
             env=env,
             cwd=REPO,
             capture_output=True,
             text=True,
-            timeout=600,
+            timeout=timeout_s,
         )
-        for relay in relays:
-            relay.terminate()
-            relay.wait(timeout=10)
+        for process in relays:
+            process.terminate()
+            process.wait(timeout=10)
     finally:
         release_domain_id(domain_id)
-    match = re.search(r"= ([\d.]+) steps/s", origin.stdout)
+    return origin.stdout + origin.stderr
+
+
+def raw_floor(steps: int, executor: str = "lane") -> float:
+    """Round trips per second of three bare relays over the loop's three hops."""
+    out = _relay_ring(["--origin", str(steps)], executor)
+    match = re.search(r"= ([\d.]+) steps/s", out)
     if not match:
-        raise RuntimeError(f"raw floor failed: {origin.stdout} {origin.stderr}")
+        raise RuntimeError(f"raw floor failed: {out[-2000:]}")
     return float(match.group(1))
+
+
+def raw_realtime_floor(rate_hz: float, duration_s: float, priority: int, cpus) -> str:
+    """Realtime's raw rclpy floor: the relay ring's origin paced like rig_sim's stepping
+    thread (same schedule, scheduling and pinning), publishing prebuilt messages."""
+    steps = int(duration_s * rate_hz)
+    args = ["--origin", str(steps), "--rate-hz", str(rate_hz), "--priority", str(priority)]
+    out = _relay_ring(args, "lane", cpus, timeout_s=duration_s * 3 + 120)
+    line = next((ln for ln in out.splitlines() if ln.startswith("realtime:")), None)
+    if line is None:
+        raise RuntimeError(f"raw realtime floor failed: {out[-2000:]}")
+    return line
 
 
 def run_loop(overrides: dict, timeout_s: float, executor: str = "lane") -> str:
@@ -132,11 +149,16 @@ def run_loop(overrides: dict, timeout_s: float, executor: str = "lane") -> str:
     return line.split("]: ", 1)[-1]
 
 
-def pacing_floor(rate_hz: float, duration_s: float, priority: int) -> str:
+def pacing_floor(rate_hz: float, duration_s: float, priority: int, cpus: str = "") -> str:
     """The machine's own real-time floor: a bare thread (no ROS, no physics) with rig_sim's
-    scheduling, paced and counted by the same RealtimeSchedule (in a fresh process)."""
+    scheduling and CPUs, paced and counted by the same RealtimeSchedule (in a fresh
+    process)."""
     code = (
-        "import sys, time\n"
+        "import os, sys, time\n"
+        "from rig_sim.parameter_spec import parse_cpu_list\n"
+        f"cpus = parse_cpu_list({cpus!r})\n"
+        "if cpus:\n"
+        "    os.sched_setaffinity(0, cpus)\n"
         "from rig_sim.rig_station import RealtimeSchedule\n"
         "from rig_sim.rig_sim_node import realtime_scheduling\n"
         f"print(realtime_scheduling({priority}))\n"
@@ -174,26 +196,45 @@ def _median(values: list[float]) -> float:
     return ordered[len(ordered) // 2]
 
 
-def _realtime_rows(rate_hz: int, line: str, floor: str, duration_s: float, priority: int) -> list:
+def _realtime_rows(rate_hz: int, how: str, duration_s: float, line: str, ring: str, floor: str):
     def parse(text: str):
         misses = re.search(r"deadline misses (\d+) \(([\d.]+) %\)", text)
         errors = re.search(r"p50 ([\d.]+) ms p99 ([\d.]+) ms max ([\d.]+) ms", text)
-        return misses, errors
+        return f"{misses.group(1)} ({misses.group(2)} %)", "{} / {} / {}".format(*errors.groups())
 
-    (misses, errors), (f_misses, f_errors) = parse(line), parse(floor)
-    how = f", SCHED_FIFO {priority}" if priority else ""
+    (misses, errors), (r_misses, r_errors), (f_misses, f_errors) = map(parse, (line, ring, floor))
     return [
         (
             f"ROS real time {rate_hz} Hz{how}, {duration_s:.0f} s: deadline misses",
-            f"{misses.group(1)} ({misses.group(2)} %)",
-            f"target < 0.1 %; machine pacing floor {f_misses.group(1)} ({f_misses.group(2)} %)",
+            misses,
+            f"target < 0.1 %; raw rclpy relay ring {r_misses}; machine pacing floor {f_misses}",
         ),
         (
             f"ROS real time {rate_hz} Hz{how}: period error p50 / p99 / max [ms]",
-            f"{errors.group(1)} / {errors.group(2)} / {errors.group(3)}",
-            f"period {1e3 / rate_hz:.0f} ms; machine pacing floor {f_errors.group(1)} / "
-            f"{f_errors.group(2)} / {f_errors.group(3)}",
+            errors,
+            f"period {1e3 / rate_hz:.0f} ms; raw ring {r_errors}; pacing floor {f_errors}",
         ),
+    ]
+
+
+def realtime_configurations() -> list[tuple[int, int, tuple[str, str, str], str]]:
+    """(rate, SCHED_FIFO priority, CPUs of rig_sim/damper_ctrl/current_driver, label):
+    the defaults at 500 Hz and 1 kHz, then the best two set-ups measured at 1 kHz
+    (docs/performance.md): rig_sim on one CPU and the peers on another with normal
+    scheduling, and rig_sim on one CPU with SCHED_FIFO 50 and the peers free (pinned to
+    the other CPU they ran worse: it alone could not carry both)."""
+    free = ("", "", "")
+    configurations = [(500, 0, free, ""), (1000, 0, free, "")]
+    available = sorted(os.sched_getaffinity(0))
+    if len(available) >= 2:
+        rig, peers = str(available[0]), str(available[-1])
+        configurations += [
+            (1000, 0, (rig, peers, peers), f", rig_sim on CPU {rig}, peers on CPU {peers}"),
+            (1000, 50, (rig, "", ""), f", rig_sim on CPU {rig}, peers free"),
+        ]
+    return [
+        (rate, priority, cpus, label + (f", SCHED_FIFO {priority}" if priority else ""))
+        for rate, priority, cpus, label in configurations
     ]
 
 
@@ -223,10 +264,10 @@ def measure(
         ),
     ]
     if realtime:
-        # the default (normal scheduling) at both rates, and SCHED_FIFO 50 at 1 kHz
-        for rate_hz, priority in ((500, 0), (1000, 0), (1000, 50)):
+        for rate_hz, priority, cpus, how in realtime_configurations():
             period = 1.0 / rate_hz
-            floor_line = pacing_floor(rate_hz, duration_s, priority)
+            floor_line = pacing_floor(rate_hz, duration_s, priority, cpus[0])
+            ring_line = raw_realtime_floor(rate_hz, duration_s, priority, cpus)
             line = run_loop(
                 {
                     "rig_sim": {
@@ -234,14 +275,19 @@ def measure(
                         "control_period_s": period,
                         "max_steps": int(duration_s * rate_hz),
                         "realtime_priority": priority,
+                        "cpu_affinity": cpus[0],
                     },
-                    "damper_ctrl": {"control_period_s": period},
-                    "current_driver": {"control_period_s": period},
+                    "damper_ctrl": {"control_period_s": period, "cpu_affinity": cpus[1]},
+                    "current_driver": {"control_period_s": period, "cpu_affinity": cpus[2]},
                 },
                 timeout_s=duration_s * 3 + 120,
             )
-            print(f"  ({line})\n  (pacing floor: {floor_line})", flush=True)
-            rows += _realtime_rows(rate_hz, line, floor_line, duration_s, priority)
+            print(
+                f"  ({rate_hz} Hz{how}: {line})\n  (raw ring: {ring_line})\n"
+                f"  (pacing floor: {floor_line})",
+                flush=True,
+            )
+            rows += _realtime_rows(rate_hz, how, duration_s, line, ring_line, floor_line)
     return rows
 
 

@@ -1,16 +1,23 @@
 """One hop of the raw rclpy floor: relay messages between topics, nothing else.
 
     python -m bench.ros_relay IN_TYPE IN_TOPIC OUT_TYPE OUT_TOPIC [--origin N]
+        [--rate-hz R] [--priority P] [--cpus LIST]
 
 Three relays in a ring carry the same message types as the roller_rig loop
 (RigSensors → DamperCurrent → DamperForce → RigSensors), with the same QoS and
 executor; the origin starts the ring and stops after N round trips, printing the rate.
+With ``--rate-hz`` the origin instead publishes N messages paced like rig_sim's realtime
+stepping thread (same RealtimeSchedule, switch interval, scheduling) and prints the same
+``realtime:`` line: the raw rclpy floor of realtime mode. ``--cpus`` pins the relay's
+process as the nodes' ``cpu_affinity`` does.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
+import threading
 import time
 
 import rclpy
@@ -38,6 +45,36 @@ def _sample(type_name: str):
     return out
 
 
+def _start_paced(node, publisher, outgoing, args, finished) -> None:
+    """Once the ring is matched: a stepping thread as rig_sim's realtime loop, publishing."""
+    if getattr(node, "paced", None) or publisher.get_subscription_count() < 1:
+        return
+    if node.count_publishers(args.in_topic) < 1:
+        return
+
+    def run() -> None:
+        from rig_sim.rig_sim_node import realtime_scheduling
+        from rig_sim.rig_station import RealtimeSchedule
+
+        sys.setswitchinterval(2e-4)
+        gc.freeze()
+        realtime_scheduling(args.priority)
+        schedule = RealtimeSchedule(1.0 / args.rate_hz, time.monotonic())
+        publisher.publish(outgoing)
+        while schedule.steps < args.origin:
+            delay = schedule.next_start_s() - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            started = time.monotonic()
+            publisher.publish(outgoing)
+            schedule.record(started, time.monotonic())
+        print(schedule.summary(args.rate_hz), flush=True)
+        finished.set_result(0)
+
+    node.paced = threading.Thread(target=run, daemon=True)
+    node.paced.start()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("in_type")
@@ -45,9 +82,13 @@ def main() -> int:
     parser.add_argument("out_type")
     parser.add_argument("out_topic")
     parser.add_argument("--origin", type=int, default=0, help="start the ring, N round trips")
+    parser.add_argument("--rate-hz", type=float, default=0.0, help="origin: paced, not a ring")
+    parser.add_argument("--priority", type=int, default=0, help="paced: SCHED_FIFO priority")
+    parser.add_argument("--cpus", default="", help="pin the process (taskset list syntax)")
     args = parser.parse_args()
     ros.default_to_localhost()
     rclpy.init()
+    ros.pin_process(args.cpus)
     node = rclpy.create_node(f"relay_{args.out_topic.strip('/').replace('/', '_')}")
     publisher = node.create_publisher(
         getattr(rig_msgs, args.out_type), args.out_topic, ros.LOOP_QOS
@@ -57,6 +98,8 @@ def main() -> int:
     state = {"count": 0, "start": 0.0}
 
     def relay(_msg) -> None:
+        if args.rate_hz:
+            return  # paced: the stepping thread publishes, the ring only carries
         if args.origin:
             state["count"] += 1
             if state["count"] == 1:
@@ -73,7 +116,9 @@ def main() -> int:
         publisher.publish(outgoing)
 
     node.create_subscription(getattr(rig_msgs, args.in_type), args.in_topic, relay, ros.LOOP_QOS)
-    if args.origin:
+    if args.origin and args.rate_hz:
+        node.create_timer(0.5, lambda: _start_paced(node, publisher, outgoing, args, finished))
+    elif args.origin:
 
         def kick() -> None:
             if (

@@ -24,6 +24,7 @@
     sensors_subscribers: 2             # lockstep: wait for damper_ctrl + current_driver
     state_subscribers: 0               # lockstep: wait for this many /rig/state subscribers
     diagnostics_period_s: 1.0          # /diagnostics period [s, wall clock]
+    cpu_affinity: ""                   # CPUs of the process, taskset syntax ("0", "1-2"); "": any
 
 /**/damper_ctrl:
   ros__parameters:
@@ -38,6 +39,7 @@
     control_period_s: 0.001            # [s], as rig_sim
     estimator_cutoff_hz: 0.1           # velocity-estimator high-pass cut-off [Hz]
     n_dampers: 4
+    cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any
 
 /**/current_driver:
   ros__parameters:
@@ -50,3 +52,4 @@
     control_period_s: 0.001            # [s], as rig_sim
     damper_substeps: 0                 # 0: the damper file's default
     n_dampers: 4
+    cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any

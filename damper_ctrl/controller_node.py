@@ -23,6 +23,8 @@ class DamperCtrlNode(Node):
         """``node_options`` go to rclpy's Node (context, namespace, parameter_overrides)."""
         super().__init__("damper_ctrl", **node_options)
         self.values = ros.declare_from_specs(self, PARAMETERS)
+        if self.values["cpu_affinity"]:
+            self.get_logger().info(ros.pin_process(self.values["cpu_affinity"]))
         self.station = build_controller_station(self.values)
         self.period_s = self.values["control_period_s"]
         # Subscriptions run on the lane thread, timers and parameters on the executor's.

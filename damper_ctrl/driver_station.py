@@ -130,6 +130,7 @@ class DriverStation:
 
 
 def _parameters():
+    from rig_sim.parameter_spec import CPU_AFFINITY
     from rig_sim.parameter_spec import ParamSpec as P
     from rig_sim.resources import config_check
 
@@ -179,6 +180,7 @@ def _parameters():
             maximum=1000,
         ),
         P("n_dampers", 4, "number of MR dampers (two per bogie)", minimum=1, maximum=8),
+        CPU_AFFINITY,
     )
 
 

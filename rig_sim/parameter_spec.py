@@ -65,3 +65,44 @@ def node_section(parameter_file: str | Path, node_name: str) -> dict[str, Any]:
         if key in data:
             return dict(data[key].get("ros__parameters", {}))
     return {}
+
+
+def parse_cpu_list(text: str) -> tuple[int, ...]:
+    """CPU ids from taskset's list syntax ("0", "1,3", "0-2,5"); "" means no pinning.
+
+    Raises ValueError naming the offending part, or a CPU this process may not run on."""
+    import os
+
+    cpus: set[int] = set()
+    for part in (p.strip() for p in text.split(",") if p.strip()):
+        first, _, last = part.partition("-")
+        try:
+            low, high = int(first), int(last or first)
+        except ValueError:
+            raise ValueError(f"cpu_affinity={text!r}: {part!r} is not a CPU id or range") from None
+        if low < 0 or high < low:
+            raise ValueError(f"cpu_affinity={text!r}: {part!r} is not a valid range")
+        cpus.update(range(low, high + 1))
+    allowed = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else cpus
+    outside = sorted(cpus - set(allowed))
+    if outside:
+        raise ValueError(
+            f"cpu_affinity={text!r}: CPU {outside[0]} is not available to this process "
+            f"(available: {','.join(map(str, sorted(allowed)))})"
+        )
+    return tuple(sorted(cpus))
+
+
+def _check_cpu_list(text: str) -> None:
+    parse_cpu_list(text)
+
+
+CPU_AFFINITY = ParamSpec(
+    "cpu_affinity",
+    "",
+    'CPUs this node\'s process runs on, in taskset\'s list syntax ("0", "1,3", "0-2"), '
+    'as ros2_control\'s cpu_affinity; "" (default): wherever the OS schedules it. Pinning '
+    "rig_sim to a core of its own is what makes 1 kHz realtime work on a small machine "
+    "(docs/performance.md)",
+    check=_check_cpu_list,
+)

@@ -33,6 +33,7 @@ class RigSimNode(Node):
         """``node_options`` go to rclpy's Node (context, namespace, parameter_overrides)."""
         super().__init__("rig_sim", **node_options)
         self.values = ros.declare_from_specs(self, PARAMETERS)
+        pinning = ros.pin_process(self.values["cpu_affinity"])
         self.station = build_rig_station(self.values)
         self.lockstep = self.values["mode"] == "lockstep"
         self.period_s = self.values["control_period_s"]
@@ -75,7 +76,8 @@ class RigSimNode(Node):
             self.create_timer(0.05, ros.locked(self.loop_lock, self._wait_for_peers), clock=steady)
         self.get_logger().info(
             f"{self.values['vehicle']} at {self.values['speed_kmh']} km/h, "
-            f"{self.values['mode']}, {len(self.station.simulator.damper_names)} MR dampers"
+            f"{self.values['mode']}, {len(self.station.simulator.damper_names)} MR dampers, "
+            f"{pinning}"
         )
 
     # ------------------------------------------------------------------ parameters

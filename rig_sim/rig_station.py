@@ -227,6 +227,12 @@ def _check_excitation(text: str) -> None:
     excitation_from_text(text)
 
 
+def _cpu_affinity():
+    from rig_sim.parameter_spec import CPU_AFFINITY
+
+    return CPU_AFFINITY
+
+
 def _spec(*args, **kwargs):
     from rig_sim.parameter_spec import ParamSpec
 
@@ -382,6 +388,7 @@ PARAMETERS = (
         minimum=0.05,
         maximum=60.0,
     ),
+    _cpu_affinity(),
 )
 
 

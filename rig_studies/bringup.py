@@ -64,6 +64,13 @@ def run_in_process(
     from rig_sim.rig_sim_node import RigSimNode
     from rig_studies import ros_support as ros
 
+    pinned = {node: v["cpu_affinity"] for node, v in values.items() if v.get("cpu_affinity")}
+    if len(set(pinned.values())) > 1:
+        raise ValueError(
+            f"cpu_affinity differs between nodes that share one process ({pinned}); "
+            "give them the same CPUs or run them as --processes"
+        )
+
     def overrides(node: str) -> list[Parameter]:
         return [Parameter(name, value=value) for name, value in values[node].items()]
 

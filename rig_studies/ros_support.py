@@ -348,6 +348,24 @@ def spin_nodes(nodes, context, finished=None, drained=None, drain_timeout_s: flo
     return finished.result() if finished.done() else 0
 
 
+def pin_process(cpu_affinity: str) -> str:
+    """Pin every thread of this process (DDS's receive and event threads included; threads
+    started later inherit it) to the CPUs of ``cpu_affinity`` (taskset's list syntax,
+    validated by parameter_spec.parse_cpu_list); returns what was done, for the log."""
+    import contextlib
+    import os
+
+    from rig_sim.parameter_spec import parse_cpu_list
+
+    cpus = parse_cpu_list(cpu_affinity)
+    if not cpus:
+        return "not pinned"
+    for tid in os.listdir("/proc/self/task"):
+        with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+            os.sched_setaffinity(int(tid), cpus)
+    return f"pinned to CPU {','.join(map(str, cpus))}"
+
+
 def locked(lock, callback):
     """``callback`` run while holding ``lock``: a node's subscription, timer and parameter
     callbacks share its state across the lane, the executor and a stepping thread."""

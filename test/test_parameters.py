@@ -3,11 +3,15 @@ refused with a reason that names them (the same checks run in the nodes' on-set 
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import pytest
 
 from damper_ctrl.controller_station import PARAMETERS as CONTROLLER
 from damper_ctrl.driver_station import PARAMETERS as DRIVER
-from rig_sim.parameter_spec import node_section, resolve
+from rig_sim.parameter_spec import node_section, parse_cpu_list, resolve
 from rig_sim.resources import config_dir
 from rig_sim.rig_station import PARAMETERS as RIG
 
@@ -34,6 +38,9 @@ def test_config_file_states_the_declared_defaults(node):
         ("damper_ctrl", "strategy", "magic", ["strategy", "magic", "hybrid"]),
         ("current_driver", "time_constant_s", -1.0, ["time_constant_s", "-1.0"]),
         ("current_driver", "damper", "nope", ["nope", "railway_secondary_lateral"]),
+        ("rig_sim", "cpu_affinity", "0-x", ["cpu_affinity", "'0-x'", "not a CPU id"]),
+        ("damper_ctrl", "cpu_affinity", "3-1", ["cpu_affinity", "'3-1'", "not a valid range"]),
+        ("current_driver", "cpu_affinity", "4096", ["cpu_affinity", "CPU 4096", "available"]),
     ],
 )
 def test_bad_values_are_refused_with_a_reason(node, name, value, words):
@@ -52,3 +59,40 @@ def test_integers_widen_to_float_but_not_the_reverse():
     assert resolve(RIG, {"speed_kmh": 300})["speed_kmh"] == 300.0
     with pytest.raises(ValueError, match="physics_substeps"):
         resolve(RIG, {"physics_substeps": 2.5})
+
+
+def test_cpu_lists_read_as_taskset_does():
+    cpus = sorted(os.sched_getaffinity(0))
+    assert parse_cpu_list("") == ()
+    assert parse_cpu_list(f" {cpus[0]} ") == (cpus[0],)
+    assert parse_cpu_list(f"{cpus[0]}-{cpus[-1]},{cpus[0]}") == tuple(range(cpus[0], cpus[-1] + 1))
+
+
+def test_pin_process_pins_threads_started_before_and_after_it():
+    """(in a fresh process: pinning this one would slow the rest of the run)"""
+    cpu = max(os.sched_getaffinity(0))
+    code = (
+        "import os, threading, time\n"
+        "from rig_studies.ros_support import pin_process\n"
+        "stop = threading.Event()\n"
+        "before = threading.Thread(target=stop.wait); before.start()\n"
+        f"print(pin_process('{cpu}'))\n"
+        "after = threading.Thread(target=stop.wait); after.start()\n"
+        "tids = os.listdir('/proc/self/task')\n"
+        "print(sorted({tuple(os.sched_getaffinity(int(t))) for t in tids}))\n"
+        "stop.set()\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[:2] == [f"pinned to CPU {cpu}", f"[({cpu},)]"]
+
+
+def test_nodes_sharing_one_process_must_agree_on_their_cpus():
+    from rig_studies.bringup import node_parameters, run_in_process
+
+    values = node_parameters(
+        config_dir() / "rig.yaml",
+        extra={"rig_sim": {"cpu_affinity": "0"}, "damper_ctrl": {"cpu_affinity": "0-1"}},
+    )
+    with pytest.raises(ValueError, match="cpu_affinity differs"):
+        run_in_process(values, "/rig")

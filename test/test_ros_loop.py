@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -36,8 +37,14 @@ def _direct_positions(values: dict, n_steps: int) -> np.ndarray:
     return np.asarray(DirectLoop(params).run(n_steps).positions)
 
 
+def _thread_cpus(pid: int) -> set[frozenset[int]]:
+    """The CPU sets of every thread of process ``pid``."""
+    return {frozenset(os.sched_getaffinity(int(tid))) for tid in os.listdir(f"/proc/{pid}/task")}
+
+
 def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, watcher):
     n_steps = 300
+    first_cpu, last_cpu = min(os.sched_getaffinity(0)), max(os.sched_getaffinity(0))
     loop = LoopProcesses(
         tmp_path,
         ros_env,
@@ -46,7 +53,9 @@ def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, wat
                 "speed_kmh": SPEED_KMH,
                 "initial_wheelset_lateral_m": DISTURBANCE_M,
                 "state_subscribers": 1,  # runs until stopped; the first n_steps are compared
-            }
+                "cpu_affinity": str(first_cpu),
+            },
+            "damper_ctrl": {"cpu_affinity": f"{last_cpu}"},
         },
     )
     loop.start()
@@ -65,6 +74,10 @@ def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, wat
         assert topics["/rig/damper_force"] == ["roller_rig_msgs/msg/DamperForce"]
         assert topics["/clock"] == ["rosgraph_msgs/msg/Clock"]
         assert topics["/diagnostics"] == ["diagnostic_msgs/msg/DiagnosticArray"]
+        # cpu_affinity pins every thread of the node's process (DDS's own included)
+        assert _thread_cpus(loop.processes["rig_sim"].pid) == {frozenset({first_cpu})}
+        assert _thread_cpus(loop.processes["damper_ctrl"].pid) == {frozenset({last_cpu})}
+        assert len(_thread_cpus(loop.processes["current_driver"].pid)) >= 1
     finally:
         codes = loop.stop()
     assert codes == {"rig_sim": 0, "damper_ctrl": 0, "current_driver": 0}, codes
