@@ -4,7 +4,9 @@
  *
  * Every array is row-major with the run axis last (element (i, r) at i*R + r), so the
  * inner loops run across runs in SIMD lanes (8 runs per `lanes` vector). Every matrix is
- * sparse on the union pattern of the runs, with one value column per run (`sparse`).
+ * sparse on the union pattern of the runs, with one value column per run (`sparse`), or
+ * one value for all runs in a row where every run has the same values (a "shared" row:
+ * most rows of A, whose entries do not depend on the speed, in a speed sweep).
  *
  * Per run, the floating-point operations and their order are those of the single-run
  * kernels in rig_sim/kernels.py (rk4_period, rhs, nonlinear_tail, sensor_values): sums
@@ -24,22 +26,23 @@ typedef double lanes __attribute__((vector_size(64)));
 enum { OP_A, OP_WZ, OP_EQ, OP_UZ, OP_DTN, OP_BG, OP_SACC, OP_SG, OP_DQV, N_OPS };
 
 /* A sparse operator of a batch on the union pattern of its runs, with its rows grouped by
- * their number of entries k (a group's rows then run a loop of fixed length, unrolled for
- * the batch size of ensembles). Within a row the entries keep ascending column order. */
+ * their number of entries k and whether they are shared (a group's rows then run a loop of
+ * fixed length, unrolled for the batch size of ensembles). Within a row the entries keep
+ * ascending column order. */
 typedef struct {
     int64_t rows, groups;
-    const int64_t *group; /* (k, number of rows) per group */
+    const int64_t *group; /* (k, number of rows, shared) per group */
     const int64_t *row;   /* the rows, group after group */
     const int64_t *idx;   /* their columns, row after row */
-    const double *val;    /* (entries, R) in the same order */
+    const double *val;    /* per row: (k, R) values, or k for a shared row; same order */
 } sparse;
 
 /* The packed operators of a batch (rig_sim.native.pack_operators): per slot, meta holds
- * (rows, groups, offsets of group, row and idx in ints, first row of val). */
-static sparse op(int k, const int64_t *meta, const int64_t *ints, const double *vals, int64_t R)
+ * (rows, groups, offsets of group, row and idx in ints, offset in vals). */
+static sparse op(int k, const int64_t *meta, const int64_t *ints, const double *vals)
 {
     const int64_t *m = meta + 6 * k;
-    sparse c = {m[0], m[1], ints + m[2], ints + m[3], ints + m[4], vals + m[5] * R};
+    sparse c = {m[0], m[1], ints + m[2], ints + m[3], ints + m[4], vals + m[5]};
     return c;
 }
 
@@ -94,13 +97,14 @@ finish1(const epilogue *e, double *out, int64_t o, double s)
 
 /* s[row, r] = sum_j val[j, r] x[idx[j], r] (+ add[row, r]) for nr rows of k entries each,
  * every run r, then the epilogue e; the sum is completed before the addend is added.
- * Inlined with constant k and R where it pays (matvec). */
+ * shared: one value val[j] for every run (the same products as k*R copies of it).
+ * Inlined with constant k, shared and R where it pays (matvec). */
 static inline __attribute__((always_inline)) void
-rows_of_k(int64_t k, int64_t nr, const int64_t *restrict row, const int64_t *restrict idx,
-          const double *restrict val, const double *restrict x, double *restrict out,
-          const double *restrict add, const epilogue *e, int64_t R)
+rows_of_k(int64_t k, int64_t nr, int shared, const int64_t *restrict row,
+          const int64_t *restrict idx, const double *restrict val, const double *restrict x,
+          double *restrict out, const double *restrict add, const epilogue *e, int64_t R)
 {
-    for (int64_t i = 0; i < nr; i++, idx += k, val += k * R) {
+    for (int64_t i = 0; i < nr; i++, idx += k, val += shared ? k : k * R) {
         const int64_t o = row[i] * R;
         const double *a = add ? add + o : 0;
         int64_t r = 0;
@@ -108,9 +112,14 @@ rows_of_k(int64_t k, int64_t nr, const int64_t *restrict row, const int64_t *res
             lanes s0 = {0}, s1 = {0};
 #pragma GCC unroll 16
             for (int64_t j = 0; j < k; j++) {
-                const double *v = val + j * R + r, *xc = x + idx[j] * R + r;
-                s0 += ld(v) * ld(xc);
-                s1 += ld(v + W) * ld(xc + W);
+                const double *xc = x + idx[j] * R + r;
+                if (shared) {
+                    s0 += val[j] * ld(xc);
+                    s1 += val[j] * ld(xc + W);
+                } else {
+                    s0 += ld(val + j * R + r) * ld(xc);
+                    s1 += ld(val + j * R + r + W) * ld(xc + W);
+                }
             }
             if (a) {
                 s0 += ld(a + r);
@@ -121,8 +130,13 @@ rows_of_k(int64_t k, int64_t nr, const int64_t *restrict row, const int64_t *res
         }
         for (; r + W <= R; r += W) {
             lanes s0 = {0};
-            for (int64_t j = 0; j < k; j++)
-                s0 += ld(val + j * R + r) * ld(x + idx[j] * R + r);
+            for (int64_t j = 0; j < k; j++) {
+                const lanes xc = ld(x + idx[j] * R + r);
+                if (shared)
+                    s0 += val[j] * xc;
+                else
+                    s0 += ld(val + j * R + r) * xc;
+            }
             if (a)
                 s0 += ld(a + r);
             finish(e, out, o + r, s0);
@@ -130,7 +144,7 @@ rows_of_k(int64_t k, int64_t nr, const int64_t *restrict row, const int64_t *res
         for (; r < R; r++) {
             double s = 0.0;
             for (int64_t j = 0; j < k; j++)
-                s += val[j * R + r] * x[idx[j] * R + r];
+                s += (shared ? val[j] : val[j * R + r]) * x[idx[j] * R + r];
             finish1(e, out, o + r, a ? s + a[r] : s);
         }
     }
@@ -138,7 +152,10 @@ rows_of_k(int64_t k, int64_t nr, const int64_t *restrict row, const int64_t *res
 
 #define ROWS16(K)                                                                              \
     case K:                                                                                    \
-        rows_of_k(K, nr, row, idx, val, x, out, add, e, 16);                                  \
+        if (shared)                                                                            \
+            rows_of_k(K, nr, 1, row, idx, val, x, out, add, e, 16);                            \
+        else                                                                                   \
+            rows_of_k(K, nr, 0, row, idx, val, x, out, add, e, 16);                            \
         break;
 
 /* M_r x[:, r] (+ add[:, r]) for every run r, into out or through an RK4 stage epilogue. */
@@ -148,20 +165,23 @@ static void matvec_then(sparse m, const double *restrict x, double *restrict out
     const int64_t *row = m.row, *idx = m.idx;
     const double *val = m.val;
     for (int64_t g = 0; g < m.groups; g++) {
-        const int64_t k = m.group[2 * g], nr = m.group[2 * g + 1];
+        const int64_t k = m.group[3 * g], nr = m.group[3 * g + 1];
+        const int shared = m.group[3 * g + 2] != 0;
         if (R == 16) { /* the ensembles' batch size: constant strides and row lengths */
             switch (k) {
                 ROWS16(0) ROWS16(1) ROWS16(2) ROWS16(3) ROWS16(4) ROWS16(5) ROWS16(6)
                 ROWS16(7) ROWS16(8) ROWS16(9) ROWS16(10) ROWS16(11) ROWS16(12)
             default:
-                rows_of_k(k, nr, row, idx, val, x, out, add, e, 16);
+                rows_of_k(k, nr, shared, row, idx, val, x, out, add, e, 16);
             }
+        } else if (shared) {
+            rows_of_k(k, nr, 1, row, idx, val, x, out, add, e, R);
         } else {
-            rows_of_k(k, nr, row, idx, val, x, out, add, e, R);
+            rows_of_k(k, nr, 0, row, idx, val, x, out, add, e, R);
         }
         row += nr;
         idx += nr * k;
-        val += nr * k * R;
+        val += nr * (shared ? k : k * R);
     }
 }
 
@@ -215,15 +235,15 @@ static void stage(double *restrict xs, const double *restrict cst, const double 
  * for R runs (kernels.rk4_period). U: excitation at the K stage times (K, 3nw, R); K = 1:
  * one row for all stages. g_hold (n, R) receives -D^T F. ss[r] = x.x of run r afterwards
  * (non-finite: run r blew up). scratch: at least rig_sim.native.rk4_scratch_size floats. */
-void rig_rk4_period_runs_v1(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t K, double h,
+void rig_rk4_period_runs_v2(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t K, double h,
                          const double *w, int64_t nonlinear, const int64_t *meta,
                          const int64_t *ints, const double *vals, double *xa, const double *F,
                          const double *U, const double *bias, double *g_hold, double *scratch,
                          double *ss)
 {
-    const sparse a = op(OP_A, meta, ints, vals, R), wz = op(OP_WZ, meta, ints, vals, R);
-    const sparse eq = op(OP_EQ, meta, ints, vals, R), uz = op(OP_UZ, meta, ints, vals, R);
-    const sparse dtn = op(OP_DTN, meta, ints, vals, R), bg = op(OP_BG, meta, ints, vals, R);
+    const sparse a = op(OP_A, meta, ints, vals), wz = op(OP_WZ, meta, ints, vals);
+    const sparse eq = op(OP_EQ, meta, ints, vals), uz = op(OP_UZ, meta, ints, vals);
+    const sparse dtn = op(OP_DTN, meta, ints, vals), bg = op(OP_BG, meta, ints, vals);
     const int64_t n = eq.rows, nz = 6 * nw, nu = 3 * nw, NR = N * R, NA = (N + 2 * nw) * R;
     /* two stage states (a stage reads one while its epilogue writes the next) */
     double *xs1 = scratch, *xs2 = xs1 + NA, *g = xs2 + NA, *cst = g + n * R;
@@ -259,14 +279,14 @@ void rig_rk4_period_runs_v1(int64_t R, int64_t nw, int64_t N, int64_t S, int64_t
 /* Sensors of R runs (kernels.sensor_values): accelerometers acc = Sacc [x, g_nl] + Sg g with
  * g = g_hold + Eq u, strokes and stroke rates sr = Dqv x. u: (3nw, R). scratch: at least
  * rig_sim.native.sensor_scratch_size floats. */
-void rig_sensor_values_runs_v1(int64_t R, int64_t nw, int64_t N, int64_t nonlinear,
+void rig_sensor_values_runs_v2(int64_t R, int64_t nw, int64_t N, int64_t nonlinear,
                             const int64_t *meta, const int64_t *ints, const double *vals,
                             double *xa, const double *g_hold, const double *u,
                             const double *bias, double *scratch, double *acc, double *sr)
 {
-    const sparse eq = op(OP_EQ, meta, ints, vals, R), uz = op(OP_UZ, meta, ints, vals, R);
-    const sparse sacc = op(OP_SACC, meta, ints, vals, R), sg = op(OP_SG, meta, ints, vals, R);
-    const sparse dqv = op(OP_DQV, meta, ints, vals, R), wz = op(OP_WZ, meta, ints, vals, R);
+    const sparse eq = op(OP_EQ, meta, ints, vals), uz = op(OP_UZ, meta, ints, vals);
+    const sparse sacc = op(OP_SACC, meta, ints, vals), sg = op(OP_SG, meta, ints, vals);
+    const sparse dqv = op(OP_DQV, meta, ints, vals), wz = op(OP_WZ, meta, ints, vals);
     double *g = scratch, *zexc = g + eq.rows * R, *Z = zexc + 6 * nw * R;
     double *acc_g = Z + 6 * nw * R;
 

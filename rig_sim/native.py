@@ -99,10 +99,10 @@ if not AVAILABLE and os.environ.get("RIG_NATIVE", "1") != "0":
 # signature must get a new name (a stale cached caller then fails to link, not corrupt).
 _p, _i, _f = types.voidptr, types.int64, types.float64
 _rk4 = types.ExternalFunction(
-    "rig_rk4_period_runs_v1", types.void(_i, _i, _i, _i, _i, _f, _p, _i, *(_p,) * 10)
+    "rig_rk4_period_runs_v2", types.void(_i, _i, _i, _i, _i, _f, _p, _i, *(_p,) * 10)
 )
 _sensors = types.ExternalFunction(
-    "rig_sensor_values_runs_v1", types.void(_i, _i, _i, _i, *(_p,) * 10)
+    "rig_sensor_values_runs_v2", types.void(_i, _i, _i, _i, *(_p,) * 10)
 )
 
 
@@ -110,27 +110,41 @@ def pack_operators(per_run: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, .
     """The operators of a batch for the C kernels, from each run's matrices in the order of
     :meth:`rig_sim.simulator.RigSimulator.operator_matrices`: per slot the union sparsity
     pattern of the runs (:func:`rig_sim.kernels.union_csr`) with its rows grouped by number
-    of entries, packed into (meta (9, 6) int64, ints int64, values (entries, R)); meta row
-    = (rows, groups, offsets of the (k, rows) pairs, the rows and the columns in ints,
-    first value row). Columns stay ascending within a row (the sums' order)."""
+    of entries k and by whether every run has the same values in the row ("shared": stored
+    once, not once per run; bit for bit, so the products are the same), packed into
+    (meta (9, 6) int64, ints int64, values float64); meta row = (rows, groups, offsets of
+    the (k, rows, shared) triples, the rows and the columns in ints, offset in values).
+    Per-run groups come first in a slot and every slot starts on ``ALIGN`` bytes, so their
+    vector loads stay aligned for batches of a multiple of 8 runs. Columns stay ascending
+    within a row (the sums' order)."""
     from rig_sim.kernels import union_csr
 
+    lane = ALIGN // 8
     meta, ints, values = [], [], []
     n_int = n_val = 0
     for mats in zip(*per_run, strict=True):
         ptr, idx, val = union_csr(list(mats))
         counts = np.diff(ptr)
-        rows = np.argsort(counts, kind="stable")
-        k, n_rows = np.unique(counts[rows], return_counts=True)
-        entries = np.concatenate([np.arange(ptr[r], ptr[r + 1]) for r in rows] or [[]])
-        entries = entries.astype(np.int64)
-        groups = np.column_stack([k, n_rows]).ravel()
-        meta.append((counts.size, k.size, n_int, n_int + groups.size,
+        bits = val.view(np.int64)
+        same = np.all(bits == bits[:, :1], axis=1)
+        shared = np.array([bool(same[ptr[r] : ptr[r + 1]].all()) for r in range(counts.size)])
+        rows = np.lexsort((counts, shared))  # per-run rows first, then by k
+        keys, n_rows = np.unique(np.column_stack([shared[rows], counts[rows]]), axis=0,
+                                 return_counts=True)  # fmt: skip
+        groups = np.column_stack([keys[:, 1], n_rows, keys[:, 0]]).ravel()
+        entries = [np.arange(ptr[r], ptr[r + 1]) for r in rows]
+        vals = [
+            val[e, 0] if shared[r] else val[e].ravel() for r, e in zip(rows, entries, strict=True)
+        ]
+        block = np.concatenate(vals or [[]])
+        block = np.concatenate([block, np.zeros(-block.size % lane)])
+        meta.append((counts.size, keys.shape[0], n_int, n_int + groups.size,
                      n_int + groups.size + rows.size, n_val))  # fmt: skip
-        ints += [groups, rows, idx[entries]]
-        values.append(val[entries])
-        n_int += groups.size + rows.size + entries.size
-        n_val += entries.size
+        columns = idx[np.concatenate(entries or [[]]).astype(np.int64)]
+        ints += [groups, rows, columns]
+        values.append(block)
+        n_int += groups.size + rows.size + columns.size
+        n_val += block.size
     return (np.array(meta, dtype=np.int64), np.concatenate(ints).astype(np.int64),
             aligned(np.concatenate(values)))  # fmt: skip
 

@@ -168,6 +168,10 @@ def test_batched_rk4_and_sensors_are_bit_identical_to_each_run_alone(vehicle, sp
     nd, n_acc = len(s0.damper_names), s0._mats["Sacc"].shape[0]
     K = 2 * S + 1 if excitation else 1
     ops = native.pack_operators([s.operator_matrices() for s in sims])
+    meta, ints = ops[0], ops[1]
+    a_groups = ints[meta[0, 2] : meta[0, 3]].reshape(-1, 3)  # A's (k, rows, shared)
+    # speed-dependent wheelset rows carry a value per run, the rest one for all: both kinds
+    assert set(a_groups[:, 2]) == {0, 1}
 
     def cols(arrays):
         return np.ascontiguousarray(np.stack(arrays, -1))
