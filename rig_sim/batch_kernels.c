@@ -158,6 +158,11 @@ rows_of_k(int64_t k, int64_t nr, int shared, const int64_t *restrict row,
             rows_of_k(K, nr, 0, row, idx, val, x, out, add, e, 16);                            \
         break;
 
+#define ROWS1(K)                                                                               \
+    case K:                                                                                    \
+        rows_of_k(K, nr, 1, row, idx, val, x, out, add, e, 1);                                 \
+        break;
+
 /* M_r x[:, r] (+ add[:, r]) for every run r, into out or through an RK4 stage epilogue. */
 static void matvec_then(sparse m, const double *restrict x, double *restrict out,
                         const double *restrict add, const epilogue *e, int64_t R)
@@ -173,6 +178,13 @@ static void matvec_then(sparse m, const double *restrict x, double *restrict out
                 ROWS16(7) ROWS16(8) ROWS16(9) ROWS16(10) ROWS16(11) ROWS16(12)
             default:
                 rows_of_k(k, nr, shared, row, idx, val, x, out, add, e, 16);
+            }
+        } else if (R == 1 && shared) { /* a run alone (run_direct): every row is shared */
+            switch (k) {
+                ROWS1(0) ROWS1(1) ROWS1(2) ROWS1(3) ROWS1(4) ROWS1(5) ROWS1(6) ROWS1(7)
+                ROWS1(8) ROWS1(9) ROWS1(10) ROWS1(11) ROWS1(12)
+            default:
+                rows_of_k(k, nr, 1, row, idx, val, x, out, add, e, 1);
             }
         } else if (shared) {
             rows_of_k(k, nr, 1, row, idx, val, x, out, add, e, R);

@@ -152,6 +152,9 @@ def test_the_batched_c_kernels_are_built_here():
         ("high_speed_train", tuple(np.linspace(150.0, 310.0, 27)), SINE),
         ("single_wheelset_fixed_frame", (40.0, 100.0, 160.0), None),
         ("single_wheelset_fixed_frame", tuple(np.linspace(60.0, 150.0, 11)), SINE),
+        # one run: run_direct's batch of one (its own unrolled copy)
+        ("high_speed_train", (250.0,), SINE),
+        ("single_wheelset_fixed_frame", (90.0,), None),
     ],
 )
 def test_batched_rk4_and_sensors_are_bit_identical_to_each_run_alone(vehicle, speeds, excitation):
@@ -171,7 +174,8 @@ def test_batched_rk4_and_sensors_are_bit_identical_to_each_run_alone(vehicle, sp
     meta, ints = ops[0], ops[1]
     a_groups = ints[meta[0, 2] : meta[0, 3]].reshape(-1, 3)  # A's (k, rows, shared)
     # speed-dependent wheelset rows carry a value per run, the rest one for all: both kinds
-    assert set(a_groups[:, 2]) == {0, 1}
+    # (a run alone shares every row)
+    assert set(a_groups[:, 2]) == ({0, 1} if R > 1 else {1})
 
     def cols(arrays):
         return np.ascontiguousarray(np.stack(arrays, -1))
@@ -202,4 +206,4 @@ def test_batched_rk4_and_sensors_are_bit_identical_to_each_run_alone(vehicle, sp
             assert np.array_equal(
                 sr[:, r], np.r_[reading.damper_stroke, reading.damper_stroke_rate]
             )
-    assert np.abs(xa[:N]).max() > 1e-5 and not np.array_equal(xa[:, 0], xa[:, 1])
+    assert np.abs(xa[:N]).max() > 1e-5 and (R == 1 or not np.array_equal(xa[:, 0], xa[:, 1]))
