@@ -64,6 +64,7 @@ def _relay_ring(origin_args: list[str], executor: str, cpus=("", "", ""), timeou
     ``cpus``: the processes' CPU lists, in rig_sim, damper_ctrl, current_driver order."""
     domain_id = reserve_domain_id(150, 200)
     relay = [sys.executable, "-m", "bench.ros_relay"]
+    relays: list[subprocess.Popen] = []
     try:
         env = _env(domain_id, executor)
         relays = [
@@ -79,10 +80,15 @@ def _relay_ring(origin_args: list[str], executor: str, cpus=("", "", ""), timeou
             text=True,
             timeout=timeout_s,
         )
+    finally:  # also after a timeout: no relay outlives its domain ID
         for process in relays:
             process.terminate()
-            process.wait(timeout=10)
-    finally:
+        for process in relays:
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
         release_domain_id(domain_id)
     return origin.stdout + origin.stderr
 

@@ -26,10 +26,14 @@ class ParamSpec:
     choices: tuple[str, ...] = ()
     read_only: bool = True  # False: may be changed while running
     check: Callable[[Any], None] | None = None  # raises ValueError with a reason
+    int_as_text: bool = False  # a text parameter that may be written as a bare integer
 
     def validate(self, value: Any) -> Any:
-        """Return ``value`` (ints widened to float for float parameters) or raise ValueError."""
+        """Return ``value`` (ints widened to float for float parameters, and to text where
+        ``int_as_text``) or raise ValueError."""
         expected = type(self.default)
+        if self.int_as_text and isinstance(value, int) and not isinstance(value, bool):
+            value = str(value)  # cpu_affinity: 1 in YAML or -p cpu_affinity:=1
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
@@ -72,23 +76,32 @@ def parse_cpu_list(text: str) -> tuple[int, ...]:
 
     Raises ValueError naming the offending part, or a CPU this process may not run on."""
     import os
+    import re
 
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    available = ",".join(map(str, allowed))
     cpus: set[int] = set()
-    for part in (p.strip() for p in text.split(",") if p.strip()):
-        first, _, last = part.partition("-")
-        try:
-            low, high = int(first), int(last or first)
-        except ValueError:
-            raise ValueError(f"cpu_affinity={text!r}: {part!r} is not a CPU id or range") from None
-        if low < 0 or high < low:
+    parts = [p.strip() for p in text.split(",")]
+    if text.strip() and not all(parts):
+        raise ValueError(f"cpu_affinity={text!r}: an empty entry between commas")
+    for part in filter(None, parts):
+        match = re.fullmatch(r"([0-9]+)(?:-([0-9]+))?", part)
+        if match is None:
+            raise ValueError(f"cpu_affinity={text!r}: {part!r} is not a CPU id or range")
+        low, high = int(match[1]), int(match[2] or match[1])
+        if high < low:
             raise ValueError(f"cpu_affinity={text!r}: {part!r} is not a valid range")
+        if allowed and high > allowed[-1]:
+            raise ValueError(
+                f"cpu_affinity={text!r}: CPU {high} is not available to this process "
+                f"(available: {available})"
+            )
         cpus.update(range(low, high + 1))
-    allowed = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else cpus
-    outside = sorted(cpus - set(allowed))
+    outside = sorted(cpus - set(allowed)) if allowed else []
     if outside:
         raise ValueError(
             f"cpu_affinity={text!r}: CPU {outside[0]} is not available to this process "
-            f"(available: {','.join(map(str, sorted(allowed)))})"
+            f"(available: {available})"
         )
     return tuple(sorted(cpus))
 
@@ -105,4 +118,5 @@ CPU_AFFINITY = ParamSpec(
     "rig_sim to a core of its own is what makes 1 kHz realtime work on a small machine "
     "(docs/performance.md)",
     check=_check_cpu_list,
+    int_as_text=True,
 )

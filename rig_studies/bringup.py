@@ -61,14 +61,20 @@ def run_in_process(
 
     from damper_ctrl.controller_node import DamperCtrlNode
     from damper_ctrl.driver_node import CurrentDriverNode
+    from rig_sim.parameter_spec import CPU_AFFINITY, parse_cpu_list
     from rig_sim.rig_sim_node import RigSimNode
     from rig_studies import ros_support as ros
 
-    pinned = {node: v["cpu_affinity"] for node, v in values.items() if v.get("cpu_affinity")}
-    if len(set(pinned.values())) > 1:
+    pinned = {
+        node: CPU_AFFINITY.validate(v["cpu_affinity"])
+        for node, v in values.items()
+        if v.get("cpu_affinity") not in (None, "")
+    }
+    if len({parse_cpu_list(text) for text in pinned.values()}) > 1:
         raise ValueError(
             f"cpu_affinity differs between nodes that share one process ({pinned}); "
-            "give them the same CPUs or run them as --processes"
+            "one node's pins the whole process: give them the same CPUs, set it on one "
+            "node only, or run them as --processes"
         )
 
     def overrides(node: str) -> list[Parameter]:

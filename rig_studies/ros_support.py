@@ -42,7 +42,9 @@ def declare_from_specs(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]
     the validated values; an invalid start-up value raises ValueError naming it."""
     values = {}
     for spec in specs:
-        descriptor = ParameterDescriptor(description=spec.description, read_only=False)
+        descriptor = ParameterDescriptor(
+            description=spec.description, read_only=False, dynamic_typing=spec.int_as_text
+        )
         if spec.choices:
             descriptor.additional_constraints = "one of: " + ", ".join(spec.choices)
         if isinstance(spec.default, float) and spec.minimum is not None:
@@ -360,9 +362,13 @@ def pin_process(cpu_affinity: str) -> str:
     cpus = parse_cpu_list(cpu_affinity)
     if not cpus:
         return "not pinned"
-    for tid in os.listdir("/proc/self/task"):
-        with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
-            os.sched_setaffinity(int(tid), cpus)
+    os.sched_setaffinity(0, cpus)  # this thread first: what it starts from now on inherits
+    pinned: set[str] = set()
+    while new := set(os.listdir("/proc/self/task")) - pinned:  # until no thread is new
+        for tid in new:
+            with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+                os.sched_setaffinity(int(tid), cpus)
+        pinned |= new
     return f"pinned to CPU {','.join(map(str, cpus))}"
 
 

@@ -41,6 +41,10 @@ def test_config_file_states_the_declared_defaults(node):
         ("rig_sim", "cpu_affinity", "0-x", ["cpu_affinity", "'0-x'", "not a CPU id"]),
         ("damper_ctrl", "cpu_affinity", "3-1", ["cpu_affinity", "'3-1'", "not a valid range"]),
         ("current_driver", "cpu_affinity", "4096", ["cpu_affinity", "CPU 4096", "available"]),
+        ("rig_sim", "cpu_affinity", "0-4294967295", ["CPU 4294967295", "available"]),
+        ("rig_sim", "cpu_affinity", "0,", ["cpu_affinity", "'0,'", "empty entry"]),
+        ("rig_sim", "cpu_affinity", "+1", ["cpu_affinity", "'+1'", "not a CPU id"]),
+        ("rig_sim", "cpu_affinity", "0-", ["cpu_affinity", "'0-'", "not a CPU id"]),
     ],
 )
 def test_bad_values_are_refused_with_a_reason(node, name, value, words):
@@ -63,7 +67,9 @@ def test_integers_widen_to_float_but_not_the_reverse():
 
 def test_cpu_lists_read_as_taskset_does():
     cpus = sorted(os.sched_getaffinity(0))
-    assert parse_cpu_list("") == ()
+    assert parse_cpu_list("") == parse_cpu_list("  ") == ()
+    # written unquoted (cpu_affinity: 0 in YAML, -p cpu_affinity:=0), it arrives as an int
+    assert resolve(RIG, {"cpu_affinity": cpus[0]})["cpu_affinity"] == str(cpus[0])
     assert parse_cpu_list(f" {cpus[0]} ") == (cpus[0],)
     assert parse_cpu_list(f"{cpus[0]}-{cpus[-1]},{cpus[0]}") == tuple(range(cpus[0], cpus[-1] + 1))
 

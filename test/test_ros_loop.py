@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -38,8 +39,12 @@ def _direct_positions(values: dict, n_steps: int) -> np.ndarray:
 
 
 def _thread_cpus(pid: int) -> set[frozenset[int]]:
-    """The CPU sets of every thread of process ``pid``."""
-    return {frozenset(os.sched_getaffinity(int(tid))) for tid in os.listdir(f"/proc/{pid}/task")}
+    """The CPU sets of every thread of process ``pid`` (threads ending meanwhile skipped)."""
+    cpus = set()
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        with contextlib.suppress(ProcessLookupError):
+            cpus.add(frozenset(os.sched_getaffinity(int(tid))))
+    return cpus
 
 
 def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, watcher):
@@ -53,7 +58,7 @@ def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, wat
                 "speed_kmh": SPEED_KMH,
                 "initial_wheelset_lateral_m": DISTURBANCE_M,
                 "state_subscribers": 1,  # runs until stopped; the first n_steps are compared
-                "cpu_affinity": str(first_cpu),
+                "cpu_affinity": first_cpu,  # unquoted in the YAML: an INTEGER parameter
             },
             "damper_ctrl": {"cpu_affinity": f"{last_cpu}"},
         },
@@ -77,7 +82,8 @@ def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, wat
         # cpu_affinity pins every thread of the node's process (DDS's own included)
         assert _thread_cpus(loop.processes["rig_sim"].pid) == {frozenset({first_cpu})}
         assert _thread_cpus(loop.processes["damper_ctrl"].pid) == {frozenset({last_cpu})}
-        assert len(_thread_cpus(loop.processes["current_driver"].pid)) >= 1
+        unpinned = frozenset(os.sched_getaffinity(0))  # what it inherits from this process
+        assert _thread_cpus(loop.processes["current_driver"].pid) == {unpinned}
     finally:
         codes = loop.stop()
     assert codes == {"rig_sim": 0, "damper_ctrl": 0, "current_driver": 0}, codes
