@@ -152,6 +152,7 @@ def make_executor(context=None, *, skip_subscriptions: bool = False):
     lower: in the Jazzy wheels (rclpy 7.1) it neither returns on Ctrl-C nor lets an
     exception or a completed Future end spin promptly, so a node could not stop cleanly.
     """
+    from rclpy.event_handler import EventHandler
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.subscription import Subscription
 
@@ -159,12 +160,28 @@ def make_executor(context=None, *, skip_subscriptions: bool = False):
         return SingleThreadedExecutor(context=context)
 
     class ServiceExecutor(SingleThreadedExecutor):
-        """Timers, services, clients, guard conditions and QoS events; no subscriptions."""
+        """Timers, services, clients, guard conditions and publishers' QoS events; no
+        subscriptions and none of their QoS events (the lane waits on those)."""
 
         def can_execute(self, entity) -> bool:
-            if isinstance(entity, Subscription) or getattr(entity, "in_lane", False):
+            if isinstance(entity, Subscription) or self._in_lane(entity):
                 return False
             return super().can_execute(entity)
+
+        def _in_lane(self, entity) -> bool:
+            # Decided here, not only by the lane: an event handler in both wait sets gets
+            # the index of whichever added it last, and the lane's is_ready then raised
+            # "wait set index too big" (seen once in CI, at start-up).
+            owned = getattr(entity, "in_lane", None)
+            if owned is None and isinstance(entity, EventHandler):
+                owned = any(
+                    entity is handler
+                    for node in self.get_nodes()
+                    for sub in node.subscriptions
+                    for handler in sub.event_handlers
+                )
+                entity.in_lane = owned
+            return bool(owned)
 
     return ServiceExecutor(context=context)
 

@@ -88,3 +88,26 @@ def test_executable_is_where_ros2_run_looks_and_stops_cleanly(executable, node_n
             process.kill()
             process.wait()
     assert code == 0, f"{executable} exited with {code} on SIGINT"
+
+
+def test_the_nodes_executor_leaves_every_subscription_event_to_the_lane(node):
+    """A subscription's QoS event handler in both wait sets gets the index of whichever added
+    it last; the lane's is_ready then raised "wait set index too big" (once, in CI). The
+    executor must refuse it from the start, before any lane has run, yet keep the
+    publishers' handlers."""
+    from roller_rig_msgs.msg import RigSensors
+
+    from rig_studies import ros_support as ros
+
+    subscription = node.create_subscription(RigSensors, "sensors", lambda _msg: None, 10)
+    publisher = node.create_publisher(RigSensors, "sensors_out", 10)
+    executor = ros.make_executor(node.context, skip_subscriptions=True)
+    executor.add_node(node)
+    try:
+        assert subscription.event_handlers and publisher.event_handlers
+        assert not executor.can_execute(subscription)
+        assert not any(executor.can_execute(h) for h in subscription.event_handlers)
+        assert all(executor.can_execute(h) for h in publisher.event_handlers)
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
