@@ -62,9 +62,7 @@ def _start_paced(node, publisher, outgoing, args, finished) -> None:
         schedule = RealtimeSchedule(1.0 / args.rate_hz, time.monotonic())
         publisher.publish(outgoing)
         while schedule.steps < args.origin:
-            delay = schedule.next_start_s() - time.monotonic()
-            if delay > 0.0:
-                time.sleep(delay)
+            schedule.sleep_until_due()
             started = time.monotonic()
             publisher.publish(outgoing)
             schedule.record(started, time.monotonic())

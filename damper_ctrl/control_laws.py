@@ -298,7 +298,9 @@ class SemiActiveController:
         if b.shape != (2 * lay.n_bogies,) or c.shape != (3,):
             lay.map(b, c)  # raises the ValueError naming the expected lengths
         accel = np.empty(2 * self.n_dampers)  # [carbody at each damper, bogie at each damper]
-        finite = kernels.sensor_map(b, c, lay.bogie_matrix, lay.carbody_matrix, accel)
+        finite = kernels.sensor_map_rows(
+            b[None], c[None], lay.bogie_matrix, lay.carbody_matrix, accel[None]
+        )
         if not (finite and math.isfinite(rate.sum())):
             # a corrupt sample: fail safe (minimum current), keep the estimator untouched
             self.rejected_count += 1

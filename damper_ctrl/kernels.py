@@ -235,35 +235,26 @@ def hybrid_current_rows(
 
 
 @njit(cache=True, error_model="numpy")
-def sensor_map_rows(sensors, nb, Mb, Mc, accel):
-    """accel[r] = [Mc carbody_r, Mb bogie_r] (per-damper carbody and bogie accelerations)
-    for each row r of sensors = [bogie (nb), carbody] (one row per controller; ensembles
-    pass a batch). Returns False if any value is non-finite (the sample is then rejected)."""
+def sensor_map_rows(bogie, carbody, Mb, Mc, accel):
+    """accel[r] = [Mc carbody[r], Mb bogie[r]] (per-damper carbody and bogie accelerations)
+    for each row r: one row per controller (a controller alone passes one, an ensemble its
+    batch). Returns False if any value is non-finite (the sample is then rejected)."""
     nd = Mb.shape[0]
     s = 0.0
-    for row in range(sensors.shape[0]):
+    for row in range(bogie.shape[0]):
         for r in range(nd):
             acc = 0.0
-            for c in range(Mc.shape[1]):
-                acc += Mc[r, c] * sensors[row, nb + c]
+            for c in range(carbody.shape[1]):
+                acc += Mc[r, c] * carbody[row, c]
             accel[row, r] = acc
             s += acc
         for r in range(nd):
             acc = 0.0
-            for c in range(nb):
-                acc += Mb[r, c] * sensors[row, c]
+            for c in range(bogie.shape[1]):
+                acc += Mb[r, c] * bogie[row, c]
             accel[row, nd + r] = acc
             s += acc
     return math.isfinite(s)
-
-
-@njit(cache=True, error_model="numpy")
-def sensor_map(bogie, carbody, Mb, Mc, accel):
-    """:func:`sensor_map_rows` of one controller's readings."""
-    sensors = np.empty((1, bogie.size + carbody.size))
-    sensors[0, : bogie.size] = bogie
-    sensors[0, bogie.size :] = carbody
-    return sensor_map_rows(sensors, bogie.size, Mb, Mc, accel.reshape((1, accel.size)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -306,7 +297,8 @@ def warm_up() -> None:
     hybrid_current_rows(np.zeros((1, 4)), two, np.ones(1, dtype=np.bool_), np.zeros((1, 5)),
                         np.zeros(1, dtype=np.bool_), np.ones(1, dtype=np.bool_), *tab,
                         two.copy(), two.copy())  # fmt: skip
-    sensor_map(np.zeros(4), np.zeros(3), np.zeros((2, 4)), np.zeros((2, 3)), np.zeros(4))
+    sensor_map_rows(np.zeros((1, 4)), np.zeros((1, 3)), np.zeros((2, 4)), np.zeros((2, 3)),
+                    np.zeros((1, 4)))  # fmt: skip
     _WARM[0] = True
 
 

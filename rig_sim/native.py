@@ -106,6 +106,9 @@ _sensors = types.ExternalFunction(
 )
 
 
+ALIGN = 64  # bytes: a cache line and one 8-run vector (an unaligned one spans two lines)
+
+
 def pack_operators(per_run: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
     """The operators of a batch for the C kernels, from each run's matrices in the order of
     :meth:`rig_sim.simulator.RigSimulator.operator_matrices`: per slot the union sparsity
@@ -147,9 +150,6 @@ def pack_operators(per_run: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, .
         n_val += block.size
     return (np.array(meta, dtype=np.int64), np.concatenate(ints).astype(np.int64),
             aligned(np.concatenate(values)))  # fmt: skip
-
-
-ALIGN = 64  # bytes: a cache line and one 8-run vector (an unaligned one spans two lines)
 
 
 def aligned_zeros(shape: int | tuple[int, ...]) -> np.ndarray:

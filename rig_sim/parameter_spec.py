@@ -79,7 +79,13 @@ def parse_cpu_list(text: str) -> tuple[int, ...]:
     import re
 
     allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    available = ",".join(map(str, allowed))
+
+    def unavailable(cpu: int) -> ValueError:
+        return ValueError(
+            f"cpu_affinity={text!r}: CPU {cpu} is not available to this process "
+            f"(available: {','.join(map(str, allowed))})"
+        )
+
     cpus: set[int] = set()
     parts = [p.strip() for p in text.split(",")]
     if text.strip() and not all(parts):
@@ -91,18 +97,12 @@ def parse_cpu_list(text: str) -> tuple[int, ...]:
         low, high = int(match[1]), int(match[2] or match[1])
         if high < low:
             raise ValueError(f"cpu_affinity={text!r}: {part!r} is not a valid range")
-        if allowed and high > allowed[-1]:
-            raise ValueError(
-                f"cpu_affinity={text!r}: CPU {high} is not available to this process "
-                f"(available: {available})"
-            )
+        if allowed and high > allowed[-1]:  # (before building a huge range)
+            raise unavailable(high)
         cpus.update(range(low, high + 1))
     outside = sorted(cpus - set(allowed)) if allowed else []
     if outside:
-        raise ValueError(
-            f"cpu_affinity={text!r}: CPU {outside[0]} is not available to this process "
-            f"(available: {available})"
-        )
+        raise unavailable(outside[0])
     return tuple(sorted(cpus))
 
 

@@ -164,9 +164,7 @@ class RigSimNode(Node):
         schedule = self.schedule
         try:
             while not self._stopping and not self.finished.done():
-                delay = schedule.next_start_s() - time.monotonic()
-                if delay > 0.0:
-                    time.sleep(delay)
+                schedule.sleep_until_due()
                 with lock:
                     if self._stopping or self.finished.done():
                         break

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 
 import numpy as np
@@ -19,6 +20,7 @@ import numpy as np
 from damper_ctrl.mr_damper import MRDamperBank
 from rig_sim.hunting_monitor import HuntingMonitor, HuntingStatus
 from rig_sim.input_check import InputCounters, RejectedInput, checked_array
+from rig_sim.parameter_spec import CPU_AFFINITY
 from rig_sim.resources import config_check
 from rig_sim.simulator import RigSimulator, SensorReading
 
@@ -153,6 +155,12 @@ class RealtimeSchedule:
     def next_start_s(self) -> float:
         return self.start_s + self.slot * self.period_s
 
+    def sleep_until_due(self) -> None:
+        """Sleep (monotonic clock) until the current slot is due; at once if it already is."""
+        delay = self.next_start_s() - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
+
     def record(self, started_s: float, finished_s: float) -> None:
         """The step of the current slot ran from ``started_s`` to ``finished_s``."""
         due = self.start_s + self.slot * self.period_s
@@ -225,12 +233,6 @@ def excitation_from_text(text: str):
 
 def _check_excitation(text: str) -> None:
     excitation_from_text(text)
-
-
-def _cpu_affinity():
-    from rig_sim.parameter_spec import CPU_AFFINITY
-
-    return CPU_AFFINITY
 
 
 def _spec(*args, **kwargs):
@@ -388,7 +390,7 @@ PARAMETERS = (
         minimum=0.05,
         maximum=60.0,
     ),
-    _cpu_affinity(),
+    CPU_AFFINITY,
 )
 
 

@@ -66,11 +66,11 @@ def run_in_process(
     from rig_studies import ros_support as ros
 
     pinned = {
-        node: CPU_AFFINITY.validate(v["cpu_affinity"])
+        node: parse_cpu_list(CPU_AFFINITY.validate(v["cpu_affinity"]))
         for node, v in values.items()
         if v.get("cpu_affinity") not in (None, "")
     }
-    if len({parse_cpu_list(text) for text in pinned.values()}) > 1:
+    if len(set(pinned.values())) > 1:
         raise ValueError(
             f"cpu_affinity differs between nodes that share one process ({pinned}); "
             "one node's pins the whole process: give them the same CPUs, set it on one "

@@ -39,7 +39,6 @@ from rig_sim.native import rk4_period_runs, sensor_values_runs
 from rig_studies.direct import DirectLoop, Recording, loop_parameters
 
 BATCH_RUNS = 16  # runs per batch: enough SIMD lanes to amortise the loops, all in cache
-_STRATEGY_CODES = {"passive_off": 0, "passive_on": 1, "constant": 2}  # feedback laws: 3
 
 SIGNALS = (
     "positions",
@@ -72,7 +71,7 @@ def _damper_side(dmp, law, acc, stroke, rate, force, accel, vel, demand):
     hybrid, on_off, cap, gains = law
     R, nd = force.shape
     nb = Mb.shape[1]
-    dk.sensor_map_rows(acc, nb, Mb, Mc, accel)
+    dk.sensor_map_rows(acc[:, :nb], acc[:, nb:], Mb, Mc, accel)
     dk.biquad(accel.ravel(), s1.ravel(), s2.ravel(), b0, b1, b2, a1, a2, vel.ravel())
     for r in range(R):
         if not hybrid[r]:
@@ -181,7 +180,7 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
 def _loop_one(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
     """:func:`_loop` for a single run with the simulator's own numba kernels, for when the
     C kernels are not available (with them, a run alone is a batch of one: the C RK4
-    period is ~1.6x faster than the numba one even at one lane)."""
+    period is faster than the numba one even at one lane, docs/performance.md)."""
     (xa, xta, force, DTn, g_hold, Eq, Uz, bias, Bg, Sacc, Sg, Dqv, Z, work, w, u_now) = rig[0]
     (ap, ai, av, zp, zi, zv) = rig[1]
     nw, N, n, S = rig[2]
@@ -311,17 +310,18 @@ def _batch_key(loop: DirectLoop, seen: dict[int, tuple]) -> tuple:
 def _law(loops: Sequence[DirectLoop]) -> tuple:
     """Per-run law: hybrid (else a fixed current), on-off variant, current cap, (alpha,
     skyhook and groundhook gains, law's max current, fixed current)."""
-    strategy, on_off, cap, gains = [], [], [], []
+    hybrid, on_off, cap, gains = [], [], [], []
     for loop in loops:
         ctrl = loop.controller.controller
-        code = _STRATEGY_CODES.get(ctrl.strategy, 3)
-        fixed = {0: 0.0, 1: ctrl.passive_on_current_a, 2: ctrl.constant_current_a}.get(code, 0.0)
-        strategy.append(code)
+        fixed = {"passive_off": 0.0, "passive_on": ctrl.passive_on_current_a,
+                 "constant": ctrl.constant_current_a}  # fmt: skip
+        hybrid.append(ctrl.strategy not in fixed)  # skyhook, groundhook: hybrid at alpha 1, 0
         on_off.append(ctrl.variant == "on_off")
         cap.append(bool(ctrl._cap_current))
         gains.append((ctrl.effective_alpha(), ctrl.skyhook_damping_ns_per_m,
-                      ctrl.groundhook_damping_ns_per_m, ctrl.max_current_a, fixed))  # fmt: skip
-    return (np.array(strategy, dtype=np.int64) == 3, np.array(on_off, dtype=np.bool_),
+                      ctrl.groundhook_damping_ns_per_m, ctrl.max_current_a,
+                      fixed.get(ctrl.strategy, 0.0)))  # fmt: skip
+    return (np.array(hybrid, dtype=np.bool_), np.array(on_off, dtype=np.bool_),
             np.array(cap, dtype=np.bool_), np.array(gains, dtype=float))  # fmt: skip
 
 

@@ -169,9 +169,9 @@ def make_executor(context=None, *, skip_subscriptions: bool = False):
             return super().can_execute(entity)
 
         def _in_lane(self, entity) -> bool:
-            # Decided here, not only by the lane: an event handler in both wait sets gets
+            # Decided here, before either wait set holds it: an event handler in both gets
             # the index of whichever added it last, and the lane's is_ready then raised
-            # "wait set index too big" (seen once in CI, at start-up).
+            # "wait set index too big" (seen once in CI, at start-up). Cached on it.
             owned = getattr(entity, "in_lane", None)
             if owned is None and isinstance(entity, EventHandler):
                 owned = any(
@@ -252,9 +252,8 @@ class SubscriptionLane:
                     # A subscription's QoS events wait here too: while another thread's
                     # wait set holds them, the reader's data wake-ups reach this one late
                     # (milliseconds, measured with rmw_fastrtps in the Jazzy wheels).
+                    # (the nodes' executor leaves them to the lane: ServiceExecutor._in_lane)
                     events = [handler for sub in subs for handler in sub.event_handlers]
-                    for handler in events:
-                        handler.in_lane = True
                     with context.handle:
                         wait_set = _rclpy.WaitSet(
                             len(subs), 1, 0, 0, 0, len(events), context.handle

@@ -96,9 +96,15 @@ def test_pin_process_pins_threads_started_before_and_after_it():
 def test_nodes_sharing_one_process_must_agree_on_their_cpus():
     from rig_studies.bringup import node_parameters, run_in_process
 
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        pytest.skip("needs two CPUs to name two different sets")
     values = node_parameters(
         config_dir() / "rig.yaml",
-        extra={"rig_sim": {"cpu_affinity": "0"}, "damper_ctrl": {"cpu_affinity": "0-1"}},
+        extra={
+            "rig_sim": {"cpu_affinity": str(cpus[0])},
+            "damper_ctrl": {"cpu_affinity": f"{cpus[0]},{cpus[1]}"},
+        },
     )
     with pytest.raises(ValueError, match="cpu_affinity differs"):
         run_in_process(values, "/rig")

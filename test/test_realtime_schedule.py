@@ -1,5 +1,6 @@
 """rig_sim's realtime pacing (RealtimeSchedule): how deadlines, catch-up, skips and misses are
-counted, with made-up times (no clock, no timing assertions)."""
+counted, with made-up times; one test checks against the real clock that sleeping to a slot
+never wakes early (an ordering, not a timing limit)."""
 
 from __future__ import annotations
 
@@ -40,3 +41,14 @@ def test_a_backlog_beyond_max_catch_up_is_skipped_and_each_skipped_period_counts
     assert schedule.misses == 1 + 18
     assert schedule.next_start_s() == pytest.approx(20 * T)
     assert "skipped periods 18" in schedule.summary(1 / T)
+
+
+def test_sleep_until_due_never_returns_before_the_slot_is_due():
+    import time
+
+    schedule = RealtimeSchedule(0.02, time.monotonic())
+    for _ in range(3):
+        schedule.sleep_until_due()
+        woke = time.monotonic()
+        assert woke >= schedule.next_start_s()
+        schedule.record(woke, woke)
