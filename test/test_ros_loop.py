@@ -127,16 +127,20 @@ def test_speed_and_strategy_change_at_run_time_and_bad_values_are_refused(
         assert not ok and "magic" in reason
         ok, reason = _set(node, "/rig/damper_ctrl/set_parameters", "alpha", 1.5)
         assert not ok and "1.5" in reason
+        # The watcher trails the loop (it takes every topic in Python): commands computed
+        # before the change may still be in its queue, so wait for the first new one, then
+        # for 50 more, and check that all of them use the new law.
         watcher.commands.clear()
-        n_before = max(watcher.states)
-        watcher.spin_until(
-            lambda: max(watcher.states) > n_before + 50 and watcher.commands,
-            60,
-            "steps after the change",
-        )
+
+        def since_change() -> list:
+            modes = [c.mode for c in watcher.commands]
+            first = modes.index("passive_on/on_off") if "passive_on/on_off" in modes else None
+            return [] if first is None else watcher.commands[first:]
+
+        watcher.spin_until(lambda: len(since_change()) > 50, 60, "50 commands after the change")
         assert watcher.states[max(watcher.states)].speed == pytest.approx(320.0 / 3.6)
-        assert watcher.commands[-1].mode == "passive_on/on_off"
-        assert np.allclose(watcher.commands[-1].current, 1.0)
+        assert all(c.mode == "passive_on/on_off" for c in since_change())
+        assert all(np.allclose(c.current, 1.0) for c in since_change())
     finally:
         loop.stop()
 
