@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RigState.msg"
   "msg/DamperCurrent.msg"
   "msg/DamperForce.msg"
+  "msg/RecorderProgress.msg"
   DEPENDENCIES std_msgs
 )
 

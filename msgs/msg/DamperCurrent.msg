@@ -3,6 +3,9 @@
 # Stamp: simulation time of the sensor reading this command answers.
 std_msgs/Header header
 
+# run_id of the RigSensors message this command answers.
+uint64 run_id
+
 # Control step of the RigSensors message this command answers.
 uint64 answers_step_index
 

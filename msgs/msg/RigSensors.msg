@@ -5,6 +5,13 @@
 # Stamp in simulation time (rig_sim publishes /clock as step_index * control period).
 std_msgs/Header header
 
+# Run this reading belongs to: a random non-zero number rig_sim picks at start (or its
+# run_id parameter). Every answer carries it back. A peer follows one run at a time
+# and rejects readings of another run (a second rig in the domain, a stray message)
+# until its run has been silent for run_switch_silence_s; then it adopts the new run
+# and resets its state, as a restarted node would (docs/hil.md, "Run identity").
+uint64 run_id
+
 # Control step this reading belongs to (0, 1, 2, ...). Answers name this index.
 uint64 step_index
 

@@ -4,6 +4,9 @@
 # Stamp in simulation time.
 std_msgs/Header header
 
+# Run this state belongs to (the run_id of /rig/sensors).
+uint64 run_id
+
 # Control step this state belongs to.
 uint64 step_index
 
