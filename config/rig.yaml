@@ -24,6 +24,13 @@
     sensors_subscribers: 2             # lockstep: wait for damper_ctrl + current_driver
     state_subscribers: 0               # lockstep: wait for this many /rig/state subscribers
     diagnostics_period_s: 1.0          # /diagnostics period [s, wall clock]
+    run_id: 0                          # run identity on every message; 0: random at start
+    paired_driver: ""                  # driver whose forces count; "": the sole one at start
+    max_damper_force_n: 100000.0       # larger forces are rejected [N] (assumed, see rig_sim)
+    max_displacement: 0.5              # divergence bound on every coordinate [m, rad]
+    max_acceleration_mps2: 2000.0      # divergence bound on measured accelerations [m/s^2]
+    recorders: 0                       # lockstep: recorders in the handshake
+    recorder_max_lag_steps: 5          # lockstep: steps a recorder may trail
     cpu_affinity: ""                   # CPUs of the process, taskset syntax ("0", "1-2"); "": any
 
 /**/damper_ctrl:
@@ -39,6 +46,8 @@
     control_period_s: 0.001            # [s], as rig_sim
     estimator_cutoff_hz: 0.1           # velocity-estimator high-pass cut-off [Hz]
     n_dampers: 4
+    run_switch_silence_s: 1.0          # silence of the followed run before a new run is adopted [s]
+    max_step_ahead: 1000               # readings further ahead than this are rejected [steps]
     cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any
 
 /**/current_driver:
@@ -52,4 +61,6 @@
     control_period_s: 0.001            # [s], as rig_sim
     damper_substeps: 0                 # 0: the damper file's default
     n_dampers: 4
+    run_switch_silence_s: 1.0          # silence of the followed run before a new run is adopted [s]
+    max_step_ahead: 1000               # readings further ahead than this are rejected [steps]
     cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any

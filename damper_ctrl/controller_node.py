@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from roller_rig_msgs.msg import DamperCurrent, RigSensors
 
 from damper_ctrl.controller_station import PARAMETERS, build_controller_station
+from rig_sim.input_check import RejectedInput
 from rig_sim.parameter_spec import DEFAULT_NAMESPACE
+from rig_sim.run_identity import RunFollower, Verdict
 from rig_studies import ros_support as ros
 from rig_studies.direct import step_time_s
 
@@ -30,6 +33,9 @@ class DamperCtrlNode(Node):
         if self.values["cpu_affinity"]:
             self.get_logger().info(ros.pin_process(self.values["cpu_affinity"]))
         self.station = build_controller_station(self.values)
+        self.follower = RunFollower(
+            self.values["max_step_ahead"], self.values["run_switch_silence_s"]
+        )
         self.period_s = self.values["control_period_s"]
         # Subscriptions run on the lane thread, timers and parameters on the executor's.
         self.loop_lock = threading.Lock()
@@ -57,7 +63,17 @@ class DamperCtrlNode(Node):
         self.values[name] = value
 
     def _on_sensors(self, msg: RigSensors) -> None:
-        command = self.station.on_sensors(
+        now = time.monotonic()
+        try:
+            verdict = self.follower.classify(msg.run_id, msg.step_index, now)
+        except RejectedInput as error:
+            self.station.counters.reject(error)
+            return
+        station = self.station
+        if verdict is Verdict.NEW_RUN and self.follower.runs_followed:
+            station = build_controller_station(self.values)  # a new run starts from scratch
+            station.counters = self.station.counters
+        command = station.on_sensors(
             msg.step_index,
             step_time_s(msg.step_index, self.period_s),
             msg.bogie_frame_lateral_accel,
@@ -66,13 +82,22 @@ class DamperCtrlNode(Node):
         )
         if command is None:
             return
+        if verdict is Verdict.NEW_RUN:
+            self._follow(station, msg.run_id)
+        self.follower.commit(msg.run_id, msg.step_index, now)
         out = self._message
         out.header.stamp = msg.header.stamp
+        out.run_id = msg.run_id
         out.answers_step_index = command.answers_step_index
         out.mode = command.mode
         out.damper_names = msg.damper_names
         out.current = ros.to_float_array(command.current_a)
         self.command_pub.publish(out)
+
+    def _follow(self, station, run_id: int) -> None:
+        if self.follower.runs_followed:
+            self.get_logger().info(f"new run {run_id} (was {self.follower.run_id}): state reset")
+        self.station = station
 
     def _publish_diagnostics(self) -> None:
         counters = self.station.counters
@@ -84,6 +109,7 @@ class DamperCtrlNode(Node):
             "mode": self.station.mode,
             "alpha": self.station.controller.alpha,
             "last_answered_step": last.answers_step_index if last else -1,
+            **self.follower.as_dict(),
         }
         values.update({f"sensors_{k}": v for k, v in counters.as_dict().items()})
         self.diagnostics_pub.publish(

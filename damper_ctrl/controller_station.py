@@ -87,7 +87,7 @@ class ControllerStation:
 
 def _parameters():
     from damper_ctrl.control_laws import STRATEGIES, VARIANTS
-    from rig_sim.parameter_spec import CPU_AFFINITY
+    from rig_sim.parameter_spec import CPU_AFFINITY, RUN_FOLLOWING
     from rig_sim.parameter_spec import ParamSpec as P
     from rig_sim.resources import config_check
 
@@ -170,6 +170,7 @@ def _parameters():
             maximum=10.0,
         ),
         P("n_dampers", 4, "number of MR dampers (two per bogie)", minimum=2, maximum=4),
+        *RUN_FOLLOWING,
         CPU_AFFINITY,
     )
 

@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from roller_rig_msgs.msg import DamperCurrent, DamperForce, RigSensors
 
 from damper_ctrl.driver_station import PARAMETERS, build_driver_station
+from rig_sim.input_check import RejectedInput
 from rig_sim.parameter_spec import DEFAULT_NAMESPACE
+from rig_sim.run_identity import RunFollower, Verdict
 from rig_studies import ros_support as ros
 from rig_studies.direct import step_time_s
 
@@ -30,6 +33,9 @@ class CurrentDriverNode(Node):
         if self.values["cpu_affinity"]:
             self.get_logger().info(ros.pin_process(self.values["cpu_affinity"]))
         self.station = build_driver_station(self.values)
+        self.follower = RunFollower(
+            self.values["max_step_ahead"], self.values["run_switch_silence_s"]
+        )
         self.period_s = self.values["control_period_s"]
         # Subscriptions run on the lane thread, timers and parameters on the executor's.
         self.loop_lock = threading.Lock()
@@ -55,20 +61,52 @@ class CurrentDriverNode(Node):
         self._message = DamperForce()
         self._message.header.frame_id = "rig"
         self._damper_names: list[str] = []
+        self._early_command: DamperCurrent | None = None
 
     def _on_command(self, msg: DamperCurrent) -> None:
+        if self.follower.may_adopt(msg.run_id, time.monotonic()):
+            self._early_command = msg  # overtook its run's first reading: taken after it
+            return
+        try:
+            self.follower.check_answer(msg.run_id, msg.answers_step_index)
+        except RejectedInput as error:
+            self.station.command_counters.reject(error)
+            return
         self._publish(self.station.on_command(msg.answers_step_index, msg.current, msg.mode))
 
     def _on_sensors(self, msg: RigSensors) -> None:
-        self._damper_names = msg.damper_names
-        self._publish(
-            self.station.on_sensors(
-                msg.step_index,
-                step_time_s(msg.step_index, self.period_s),
-                msg.damper_stroke,
-                msg.damper_stroke_rate,
-            )
+        now = time.monotonic()
+        try:
+            verdict = self.follower.classify(msg.run_id, msg.step_index, now)
+        except RejectedInput as error:
+            self.station.sensor_counters.reject(error)
+            return
+        station = self.station
+        if verdict is Verdict.NEW_RUN and self.follower.runs_followed:
+            station = build_driver_station(self.values)  # a new run starts from scratch
+            station.command_counters = self.station.command_counters
+            station.sensor_counters = self.station.sensor_counters
+        accepted_before = station.sensor_counters.accepted + station.sensor_counters.duplicates
+        answer = station.on_sensors(
+            msg.step_index,
+            step_time_s(msg.step_index, self.period_s),
+            msg.damper_stroke,
+            msg.damper_stroke_rate,
         )
+        if station.sensor_counters.accepted + station.sensor_counters.duplicates == accepted_before:
+            return  # rejected: nothing adopted
+        if verdict is Verdict.NEW_RUN:
+            if self.follower.runs_followed:
+                self.get_logger().info(
+                    f"new run {msg.run_id} (was {self.follower.run_id}): state reset"
+                )
+            self.station = station
+        self.follower.commit(msg.run_id, msg.step_index, now)
+        self._damper_names = msg.damper_names
+        self._publish(answer)
+        early, self._early_command = self._early_command, None
+        if early is not None and early.run_id == msg.run_id:
+            self._on_command(early)
 
     def _publish(self, answer) -> None:
         if answer is None:
@@ -76,7 +114,9 @@ class CurrentDriverNode(Node):
         out = self._message
         nanoseconds = answer.answers_step_index * round(self.period_s * 1e9)
         out.header.stamp.sec, out.header.stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+        out.run_id = self.follower.run_id
         out.answers_step_index = answer.answers_step_index
+        out.watchdog_active = self.station.driver.watchdog_tripped
         out.damper_names = self._damper_names
         out.force = ros.to_float_array(answer.force_n)
         out.coil_current = ros.to_float_array(answer.coil_current_a)
@@ -100,6 +140,7 @@ class CurrentDriverNode(Node):
             if last is None
             else ",".join(f"{c:.4f}" for c in last.coil_current_a),
             "last_answered_step": -1 if last is None else last.answers_step_index,
+            **self.follower.as_dict(),
         }
         values.update({f"commands_{k}": v for k, v in station.command_counters.as_dict().items()})
         values.update({f"sensors_{k}": v for k, v in station.sensor_counters.as_dict().items()})

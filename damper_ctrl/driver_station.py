@@ -154,7 +154,7 @@ class DriverStation:
 
 
 def _parameters():
-    from rig_sim.parameter_spec import CPU_AFFINITY
+    from rig_sim.parameter_spec import CPU_AFFINITY, RUN_FOLLOWING
     from rig_sim.parameter_spec import ParamSpec as P
     from rig_sim.resources import config_check
 
@@ -204,6 +204,7 @@ def _parameters():
             maximum=1000,
         ),
         P("n_dampers", 4, "number of MR dampers (two per bogie)", minimum=1, maximum=8),
+        *RUN_FOLLOWING,
         CPU_AFFINITY,
     )
 

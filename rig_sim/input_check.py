@@ -28,7 +28,9 @@ class InputCounters:
     accepted: int = 0
     duplicates: int = 0
     rejected: dict[str, int] = field(
-        default_factory=lambda: {"non_finite": 0, "wrong_length": 0, "stale": 0, "future": 0}
+        default_factory=lambda: dict.fromkeys(
+            ("non_finite", "wrong_length", "stale", "future", "foreign_run", "ahead"), 0
+        )
     )
     last_rejection: str = ""
 

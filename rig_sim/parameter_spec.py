@@ -167,3 +167,25 @@ CPU_AFFINITY = ParamSpec(
     check=_check_cpu_list,
     int_as_text=True,
 )
+
+
+# How a peer follows rig_sim's run (rig_sim/run_identity.py, docs/hil.md "Run identity").
+RUN_FOLLOWING = (
+    ParamSpec(
+        "run_switch_silence_s",
+        1.0,
+        "wall-clock silence [s] of the followed run after which a reading of another run is "
+        "adopted as a new run (a restarted rig_sim) and this node's state is reset; until "
+        "then readings of other runs are rejected (foreign_run)",
+        minimum=0.05,
+        maximum=60.0,
+    ),
+    ParamSpec(
+        "max_step_ahead",
+        1000,
+        "a reading (or command) more than this many steps past the newest accepted reading "
+        "is rejected (ahead), so one stray message cannot make every real reading stale",
+        minimum=1,
+        maximum=1_000_000_000,
+    ),
+)

@@ -12,6 +12,7 @@ run on rclpy's executor. Everything that touches the station holds ``loop_lock``
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import gc
 import sys
@@ -19,11 +20,13 @@ import threading
 import time
 
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
-from roller_rig_msgs.msg import DamperForce, RigSensors, RigState
+from roller_rig_msgs.msg import DamperForce, RecorderProgress, RigSensors, RigState
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from rig_sim.loop_peers import PublisherCensus, RecorderGate
 from rig_sim.parameter_spec import DEFAULT_NAMESPACE
 from rig_sim.rig_station import PARAMETERS, RealtimeSchedule, build_rig_station
 from rig_studies import ros_support as ros
@@ -54,8 +57,27 @@ class RigSimNode(Node):
             ros.DiagnosticArray, "/diagnostics", ros.DIAGNOSTICS_QOS
         )
         self.create_subscription(
-            DamperForce, "damper_force", ros.locked(self.loop_lock, self._on_force), ros.LOOP_QOS
+            DamperForce,
+            "damper_force",
+            ros.locked(self.loop_lock, self._on_force),
+            ros.ANSWER_SUBSCRIPTION_QOS,
         )
+        self.recorders = RecorderGate(
+            self.values["recorders"] if self.lockstep else 0, self.values["recorder_max_lag_steps"]
+        )
+        if self.recorders.expected:
+            self.create_subscription(
+                RecorderProgress,
+                "recorder_progress",
+                ros.locked(self.loop_lock, self._on_recorder_progress),
+                ros.LOOP_QOS,
+            )
+        self.force_topic = self.resolve_topic_name("damper_force")
+        self.sensors_topic = self.resolve_topic_name("sensors")
+        self.census = PublisherCensus(
+            self.values["paired_driver"], self.get_fully_qualified_name(), self.force_topic
+        )
+        self._publish_pending = False  # lockstep: a step waiting for the recorders
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(
@@ -79,9 +101,9 @@ class RigSimNode(Node):
         else:
             self.create_timer(0.05, ros.locked(self.loop_lock, self._wait_for_peers), clock=steady)
         self.get_logger().info(
-            f"{self.values['vehicle']} at {self.values['speed_kmh']} km/h, "
-            f"{self.values['mode']}, {len(self.station.simulator.damper_names)} MR dampers, "
-            f"{pinning}"
+            f"run {self.station.run_id}: {self.values['vehicle']} at "
+            f"{self.values['speed_kmh']} km/h, {self.values['mode']}, "
+            f"{len(self.station.simulator.damper_names)} MR dampers, {pinning}"
         )
 
     # ------------------------------------------------------------------ parameters
@@ -95,8 +117,16 @@ class RigSimNode(Node):
         return (
             self.sensors_pub.get_subscription_count() >= self.values["sensors_subscribers"]
             and self.state_pub.get_subscription_count() >= self.values["state_subscribers"]
-            and self.count_publishers(self.resolve_topic_name("damper_force")) >= 1
+            and self.count_publishers(self.force_topic) >= 1
+            and self.count_publishers(self.resolve_topic_name("recorder_progress"))
+            >= self.recorders.expected
+            and self.census.paired_present(self.get_publishers_info_by_topic(self.force_topic))
         )
+
+    def _pair_driver(self) -> str:
+        """(lockstep start) '' if the force publishers allow a run, else why not."""
+        self.census.update(self.get_publishers_info_by_topic(self.force_topic))
+        return self.census.refusal()
 
     def _lockstep_supervisor(self) -> None:
         if self.finished.done():
@@ -104,6 +134,10 @@ class RigSimNode(Node):
         now = time.monotonic()
         if not self.started:
             if self._peers_present():
+                refusal = self._pair_driver()
+                if refusal:
+                    self._fail(refusal)
+                    return
                 self.started = True
                 gc.freeze()  # start-up's objects (imports, kernels) out of the collector's way
                 self.last_progress_wall = now
@@ -119,21 +153,49 @@ class RigSimNode(Node):
             "startup_timeout_s" if self.station.step_index == 0 else "lockstep_timeout_s"
         ]
         if waited > allowed:
-            self._fail(
-                f"no damper force answering step {self.station.step_index} within "
-                f"{allowed} s (lockstep timeout)"
+            waiting_for = (
+                self.recorders.lagging(self.station.step_index)
+                if self._publish_pending
+                else f"no damper force answering step {self.station.step_index}"
             )
-        elif waited > 0.2:
+            self._fail(f"{waiting_for} within {allowed} s (lockstep timeout)")
+        elif waited > 0.2 and not self._publish_pending:
             self.sensors_pub.publish(self._sensors_msg)  # ask again: peers answer repeats
 
     def _on_force(self, msg: DamperForce) -> None:
         if self.finished.done():
             return
         now = time.monotonic()
-        advanced = self.station.on_force(msg.answers_step_index, msg.force, now)
+        advanced = self.station.on_force(
+            msg.answers_step_index,
+            msg.force,
+            now,
+            run_id=msg.run_id,
+            watchdog_active=msg.watchdog_active,
+        )
         if advanced:
             self.last_progress_wall = now
+            if self.station.divergence is not None:
+                self._fail(self._divergence_text())
+                return
+            if self.recorders.allows(self.station.step_index):
+                self._after_step()
+            else:
+                self._publish_pending = True
+
+    def _on_recorder_progress(self, msg: RecorderProgress) -> None:
+        """lockstep: a recorder acknowledged a step; publish a step held for it."""
+        if msg.run_id != self.station.run_id or self.finished.done():
+            return
+        self.recorders.acknowledge(msg.recorder, msg.step_index)
+        if self._publish_pending and self.recorders.allows(self.station.step_index):
+            self._publish_pending = False
+            self.last_progress_wall = time.monotonic()
             self._after_step()
+
+    def _divergence_text(self) -> str:
+        divergence = self.station.divergence
+        return f"{divergence.reason} (last finite state: step {divergence.last_finite_step})"
 
     # ------------------------------------------------------------------ realtime
     def _wait_for_peers(self) -> None:
@@ -174,6 +236,10 @@ class RigSimNode(Node):
                         break
                     started = time.monotonic()
                     self.station.tick(started)
+                    if self.station.divergence is not None:
+                        # stays up: ERROR on /diagnostics with the last finite state
+                        self.get_logger().error(self._divergence_text())
+                        break
                     self._after_step(schedule, started)
         except Exception as error:  # noqa: BLE001 - ends the run, re-raised by main()
             if not self.finished.done() and self.context.ok():
@@ -222,6 +288,7 @@ class RigSimNode(Node):
         stamp = _stamp(k, self.period_s)
         sensors = self._sensors_msg
         sensors.header.stamp.sec, sensors.header.stamp.nanosec = stamp
+        sensors.run_id = self.station.run_id
         sensors.step_index = k
         sensors.roller_speed = reading.roller_speed_mps
         sensors.bogie_frame_lateral_accel = ros.to_float_array(reading.bogie_frame_lateral_accel)
@@ -243,6 +310,7 @@ class RigSimNode(Node):
         snapshot = self.station.simulator.state()
         state = self._state_msg
         state.header.stamp.sec, state.header.stamp.nanosec = stamp
+        state.run_id = self.station.run_id
         state.step_index = snapshot.step_index
         state.speed = snapshot.speed_mps
         state.distance = float(snapshot.distance_m)
@@ -259,6 +327,9 @@ class RigSimNode(Node):
         self._stopping = True
         if self._stepper is not None and self._stepper is not threading.current_thread():
             self._stepper.join(timeout=5.0)
+        if self.finished.done():  # the final ERROR (a timeout, a divergence) must arrive
+            with contextlib.suppress(Exception):
+                self.diagnostics_pub.wait_for_all_acked(Duration(seconds=1.0))
         super().destroy_node()
 
     # ------------------------------------------------------------------ health
@@ -269,8 +340,14 @@ class RigSimNode(Node):
         self.finished.set_result(1)
 
     def _publish_diagnostics(self) -> None:
-        """The diagnostics timer: values under the lock, the hunting check and the message
-        outside it, so a realtime step never waits for them."""
+        """The diagnostics timer: values under the lock, the census of the loop topics'
+        publishers, the hunting check and the message outside it, so a realtime step never
+        waits for them."""
+        self.census.update(
+            self.get_publishers_info_by_topic(self.force_topic),
+            self.get_publishers_info_by_topic(self.sensors_topic),
+            pair=self.started,
+        )
         with self.loop_lock:
             snapshot = self._diagnostics_snapshot()
         self._send_diagnostics(*snapshot)
@@ -278,12 +355,23 @@ class RigSimNode(Node):
     def _diagnostics_snapshot(self, error: str = ""):
         station = self.station
         level, message = ros.OK, "running"
+        intruders = self.census.intruders()
         if error:
             level, message = ros.ERROR, error
+        elif station.divergence is not None:
+            level, message = ros.ERROR, self._divergence_text()
         elif station.fail_safe_active:
             level, message = (
                 ros.ERROR,
                 ("current_driver silent: applying the off-state (0 A) damper force"),
+            )
+        elif intruders:
+            level, message = ros.ERROR, intruders
+        elif station.driver_watchdog_active:
+            level, message = (
+                ros.ERROR,
+                "damper_ctrl silent: current_driver's watchdog holds the coils at 0 A "
+                "(passive-off)",
             )
         elif not self.started:
             level, message = ros.WARN, "waiting for damper_ctrl and current_driver"
@@ -292,6 +380,8 @@ class RigSimNode(Node):
         schedule = self.schedule
         values = {
             "mode": self.values["mode"],
+            "run_id": station.run_id,
+            "paired_driver": self.census.paired_description(),
             "step_index": station.step_index,
             "sim_time_s": f"{station.step_index * self.period_s:.6f}",
             "speed_kmh": f"{station.simulator.speed_mps * 3.6:.3f}",
@@ -301,7 +391,21 @@ class RigSimNode(Node):
             "skipped_periods": schedule.skipped if schedule else 0,
             "worst_lateness_ms": f"{schedule.worst_lateness_s * 1e3 if schedule else 0.0:.3f}",
             "scheduling": self.scheduling,
+            "driver_watchdog_active": station.driver_watchdog_active,
+            "diverged": station.divergence is not None,
         }
+        if station.divergence is not None:
+            values["last_finite_step"] = station.divergence.last_finite_step
+            values["last_finite_position"] = ",".join(
+                f"{name}={value:.6g}"
+                for name, value in zip(
+                    station.simulator.dof_names,
+                    station.divergence.last_finite_position,
+                    strict=True,
+                )
+            )
+        if self.recorders.expected:
+            values["recorders_acknowledged"] = self.recorders.describe()
         values.update({f"force_{k}": v for k, v in station.counters.as_dict().items()})
         hunting = copy.deepcopy(station.hunting)  # checked outside the lock
         return level, message, values, hunting, station.simulator.speed_mps

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,11 +23,27 @@ from rig_sim.hunting_monitor import HuntingMonitor, HuntingStatus
 from rig_sim.input_check import InputCounters, RejectedInput, checked_array
 from rig_sim.parameter_spec import CPU_AFFINITY
 from rig_sim.resources import config_check
+from rig_sim.run_identity import new_run_id
 from rig_sim.simulator import RigSimulator, SensorReading
 
 
+@dataclass(frozen=True)
+class Divergence:
+    """Why rig_sim stopped stepping, and the last finite state it had."""
+
+    reason: str
+    last_finite_step: int
+    last_finite_position: np.ndarray
+
+
 class RigStation:
-    """Owns time: advances the simulator on valid force answers (see module docstring)."""
+    """Owns time: advances the simulator on valid force answers (see module docstring).
+
+    Forces are taken only when they name this run (``run_id``), a step the rig can use,
+    finite values within ``max_force_n``. A non-finite state, or one beyond
+    ``max_displacement`` / ``max_acceleration_mps2``, stops the stepping for good
+    (:attr:`divergence`): the caller reports it and ends (lockstep) or holds (realtime).
+    """
 
     def __init__(
         self,
@@ -36,30 +53,58 @@ class RigStation:
         off_state_dampers: MRDamperBank | None = None,
         driver_timeout_s: float = 0.05,
         hunting: HuntingMonitor | None = None,
+        run_id: int = 1,
+        max_force_n: float = float("inf"),
+        max_displacement: float = float("inf"),
+        max_acceleration_mps2: float = float("inf"),
     ) -> None:
         self.simulator = simulator
         self.lockstep = lockstep
         self.off_state_dampers = off_state_dampers
         self.driver_timeout_s = driver_timeout_s
         self.hunting = hunting
+        self.run_id = run_id
+        self.max_force_n = max_force_n
+        self.max_displacement = max_displacement
+        self.max_acceleration_mps2 = max_acceleration_mps2
         self.counters = InputCounters()
+        self.counters.rejected["out_of_range"] = 0  # on /diagnostics from the start
         self.n_dampers = len(simulator.damper_names)
+        self.n_dofs = len(simulator.dof_names)
         self.applied_force_n = np.zeros(self.n_dampers)
         self.fail_safe_active = False
         self.fail_safe_entries = 0
+        self.driver_watchdog_active = False  # the last accepted force said commands stopped
+        self.divergence: Divergence | None = None
         self._held_force = np.zeros(self.n_dampers)
         self._held_index = -1
         self._last_force_time_s = 0.0
         self.reading: SensorReading = simulator.sensors()
+        self._last_finite_position = self._positions()
 
     @property
     def step_index(self) -> int:
         return self.simulator.step_index
 
-    def _checked_force(self, answers_step_index: int, force_n) -> np.ndarray | None:
+    def _positions(self) -> np.ndarray:
+        return self.simulator.state_vector[: self.n_dofs]
+
+    def _checked_force(self, run_id: int, answers_step_index: int, force_n) -> np.ndarray | None:
+        """The force if it can be used, else None (counted by reason). The run first: a
+        flood of foreign messages costs an integer compare each."""
         k = self.simulator.step_index
         try:
+            if run_id != self.run_id:
+                raise RejectedInput(
+                    "foreign_run", f"force names run {run_id}, this rig runs {self.run_id}"
+                )
             force = checked_array("force", force_n, self.n_dampers)
+            largest = float(np.abs(force).max()) if self.n_dampers else 0.0
+            if largest > self.max_force_n:
+                raise RejectedInput(
+                    "out_of_range",
+                    f"force {largest:.6g} N exceeds max_damper_force_n {self.max_force_n:g} N",
+                )
             if answers_step_index < (k if self.lockstep else self._held_index + 1):
                 raise RejectedInput(
                     "stale", f"force answers step {answers_step_index}, the rig is at step {k}"
@@ -75,11 +120,24 @@ class RigStation:
         self.counters.accepted += 1
         return force
 
-    def on_force(self, answers_step_index: int, force_n, now_s: float = 0.0) -> bool:
-        """Take a force answer. In lockstep a valid answer advances one step (returns True)."""
-        force = self._checked_force(answers_step_index, force_n)
+    def on_force(
+        self,
+        answers_step_index: int,
+        force_n,
+        now_s: float = 0.0,
+        *,
+        run_id: int | None = None,
+        watchdog_active: bool = False,
+    ) -> bool:
+        """Take a force answer (``run_id`` None: this run's, e.g. direct mode). In lockstep
+        a valid answer advances one step (returns True)."""
+        if self.divergence is not None:
+            return False
+        run = self.run_id if run_id is None else run_id
+        force = self._checked_force(run, answers_step_index, force_n)
         if force is None:
             return False
+        self.driver_watchdog_active = watchdog_active
         if self.lockstep:
             self._advance(force)
             return True
@@ -91,7 +149,10 @@ class RigStation:
 
     def tick(self, now_s: float) -> None:
         """realtime: advance one step with the held force, or the off-state force if the
-        driver has been silent for longer than ``driver_timeout_s`` (``now_s`` wall clock)."""
+        driver has been silent for longer than ``driver_timeout_s`` (``now_s`` wall clock).
+        After a divergence it does nothing: the rig holds its last finite state."""
+        if self.divergence is not None:
+            return
         if now_s - self._last_force_time_s > self.driver_timeout_s and self.off_state_dampers:
             if not self.fail_safe_active:
                 self.fail_safe_active = True
@@ -110,11 +171,47 @@ class RigStation:
         self._last_force_time_s = now_s
 
     def _advance(self, force: np.ndarray) -> None:
-        self.simulator.step(force)
+        try:
+            self.simulator.step(force)
+        except FloatingPointError as error:
+            self._diverged(str(error))
+            return
+        reading = self.simulator.sensors()
+        why = self._beyond_bounds(reading)
+        if why:
+            self._diverged(why)
+            return
         self.applied_force_n = force
-        self.reading = self.simulator.sensors()
+        self.reading = reading
         if self.hunting is not None:
-            self.hunting.add(self.reading.bogie_frame_lateral_accel)
+            self.hunting.add(reading.bogie_frame_lateral_accel)
+
+    def _beyond_bounds(self, reading: SensorReading) -> str:
+        """'' if the new state is finite and within the bounds, else what is not."""
+        position = self._positions()
+        largest = float(np.abs(position).max()) if position.size else 0.0
+        if not math.isfinite(largest) or largest > self.max_displacement:
+            dof = self.simulator.dof_names[int(np.argmax(np.abs(position)))]
+            return (
+                f"{dof} = {position[int(np.argmax(np.abs(position)))]:.6g} beyond "
+                f"max_displacement {self.max_displacement:g} at step {self.simulator.step_index}"
+            )
+        accel = np.concatenate((reading.bogie_frame_lateral_accel, reading.carbody_lateral_accel))
+        worst = float(np.abs(accel).max()) if accel.size else 0.0
+        if not math.isfinite(worst) or worst > self.max_acceleration_mps2:
+            return (
+                f"measured acceleration {worst:.6g} m/s^2 beyond max_acceleration_mps2 "
+                f"{self.max_acceleration_mps2:g} at step {self.simulator.step_index}"
+            )
+        self._last_finite_position = position
+        return ""
+
+    def _diverged(self, why: str) -> None:
+        self.divergence = Divergence(
+            f"simulation diverged: {why}; stepping stopped",
+            self.reading.step_index,
+            self._last_finite_position,
+        )
 
     def hunting_status(self) -> HuntingStatus | None:
         return None if self.hunting is None else self.hunting.check(self.simulator.speed_mps)
@@ -391,6 +488,65 @@ PARAMETERS = (
         minimum=0.05,
         maximum=60.0,
     ),
+    _spec(
+        "run_id",
+        0,
+        "identity of this run, stamped on every reading and echoed by every answer; 0 "
+        "(default): a random non-zero id picked at start (docs/hil.md, Run identity)",
+        minimum=0,
+        maximum=2**63 - 1,
+    ),
+    _spec(
+        "paired_driver",
+        "",
+        "fully qualified node name of the driver whose damper forces this rig takes (e.g. "
+        "/rig/current_driver); '' (default): the sole /rig/damper_force publisher at start. "
+        "Any other publisher is reported as ERROR with its GID; in lockstep a second one "
+        "at start refuses the run",
+    ),
+    _spec(
+        "max_damper_force_n",
+        100_000.0,
+        "largest damper force magnitude taken from the wire [N]; beyond it the message is "
+        "rejected (out_of_range). Assumed: 3x the default set's largest force (60 kN s/m at "
+        "0.5 m/s), far below anything a broken peer's 1e30 could pass for",
+        minimum=1.0,
+        maximum=1e9,
+    ),
+    _spec(
+        "max_displacement",
+        0.5,
+        "divergence bound on every generalised coordinate [m or rad]: beyond it (or at a "
+        "non-finite state) rig_sim stops stepping and reports ERROR (flange contact keeps a "
+        "sound wheelset within about 0.01 m)",
+        minimum=1e-3,
+        maximum=100.0,
+    ),
+    _spec(
+        "max_acceleration_mps2",
+        2000.0,
+        "divergence bound on every measured acceleration [m/s^2] (about 200 g; hunting with "
+        "flange impacts stays below 100 m/s^2)",
+        minimum=1.0,
+        maximum=1e7,
+    ),
+    _spec(
+        "recorders",
+        0,
+        "lockstep: recorders in the handshake (rigctl record --lockstep): rig_sim waits for "
+        "this many /rig/recorder_progress publishers and holds a step until every recorder "
+        "has acknowledged the one recorder_max_lag_steps before it (docs/recording.md)",
+        minimum=0,
+        maximum=16,
+    ),
+    _spec(
+        "recorder_max_lag_steps",
+        5,
+        "lockstep: how many steps a recorder may trail; below the loop topics' queue depth "
+        "(10), so a reliable recorder cannot lose a step",
+        minimum=1,
+        maximum=8,
+    ),
     CPU_AFFINITY,
 )
 
@@ -432,6 +588,10 @@ def build_rig_station(values: dict) -> RigStation:
         off_state_dampers=off_state,
         driver_timeout_s=values["driver_timeout_s"],
         hunting=hunting,
+        run_id=values["run_id"] or new_run_id(),
+        max_force_n=values["max_damper_force_n"],
+        max_displacement=values["max_displacement"],
+        max_acceleration_mps2=values["max_acceleration_mps2"],
     )
 
 

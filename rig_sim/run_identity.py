@@ -80,6 +80,11 @@ class RunFollower:
                 f"reading {self.newest_step}",
             )
 
+    def may_adopt(self, run_id: int, now_s: float) -> bool:
+        """Would a reading of ``run_id`` be adopted now? (An answer of a run about to be
+        adopted, e.g. a command overtaking step 0's reading, is kept for then.)"""
+        return run_id != 0 and run_id != self.run_id and self._silent(now_s)
+
     def commit(self, run_id: int, step_index: int, now_s: float) -> None:
         """The reading was accepted by the core: it is now the newest of the followed run."""
         if run_id != self.run_id:

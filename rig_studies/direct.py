@@ -81,6 +81,11 @@ class Recording:
         }
 
 
+class SimulationDiverged(FloatingPointError):
+    """The rig's state became non-finite or left its physical bounds (RigStation.divergence);
+    the node reports the same on /diagnostics and stops stepping."""
+
+
 class DirectLoop:
     """The hardware loop in one process (see module docstring)."""
 
@@ -105,6 +110,8 @@ class DirectLoop:
         self.driver.on_sensors(k, time_s, reading.damper_stroke, reading.damper_stroke_rate)
         answer = self.driver.on_command(k, command.current_a)
         self.rig.on_force(k, answer.force_n)
+        if self.rig.divergence is not None:
+            raise SimulationDiverged(self.rig.divergence.reason)
 
     def run(
         self,

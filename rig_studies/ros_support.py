@@ -29,6 +29,16 @@ LOOP_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+# rig_sim's subscription to the forces: the same, deeper. A flood of stale or foreign
+# messages (7.8-10.6 kHz from one Python publisher here) is rejected at the cost of an
+# integer compare each, and the real answer is not pushed out of a 10-deep queue before
+# the lane takes it. Depth does not enter QoS compatibility.
+ANSWER_SUBSCRIPTION_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 # /rig/state (ground truth for inspection and recording): same as the loop topics.
 STATE_QOS = LOOP_QOS
 # /clock: the ROS default for clock (best effort would drop ticks; reliable depth 10).

@@ -101,11 +101,17 @@ def test_driver_rejects_and_counts_a_command_mode_outside_the_documented_set(pla
         watcher.spin_until(lambda: watcher.states, 120, "the loop to run")
         injected = 3
         for _ in range(injected):
-            # Finite currents and a step still to come: only the mode is wrong. Accepted,
-            # it would hold the driver at that future step and stall the lock-step loop.
-            step = max(watcher.states) + 1_000_000
+            # The loop's run, finite currents and a step still to come: only the mode is
+            # wrong. Accepted, it would hold the driver at that future step and stall the
+            # lock-step loop.
+            newest = watcher.states[max(watcher.states)]
             injector.publish(
-                DamperCurrent(answers_step_index=step, mode="peer/const", current=[1.0] * 4)
+                DamperCurrent(
+                    run_id=newest.run_id,
+                    answers_step_index=newest.step_index + 100,
+                    mode="peer/const",
+                    current=[1.0] * 4,
+                )
             )
         watcher.spin_until(
             lambda: (

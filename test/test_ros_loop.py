@@ -223,6 +223,15 @@ def test_controller_death_drives_current_to_zero_and_driver_death_triggers_fail_
             30,
             "watchdog state on /diagnostics",
         )
+        # rig_sim tells the silent controller from the forces' watchdog_active (issue 15
+        # item 7: it used to stay OK while only the driver warned)
+        watcher.spin_until(
+            lambda: watcher.status_value("rig_sim: loop", "driver_watchdog_active") == "True",
+            30,
+            "rig_sim reporting the silent controller",
+        )
+        status = watcher.latest_status("rig_sim: loop")
+        assert status.level == b"\x02" and "damper_ctrl silent" in status.message, status
 
         # Driver dies: rig_sim keeps stepping with off-state forces and reports ERROR.
         # (/rig/state is only published once rig_sim sees the watcher matched: wait for it)
@@ -283,6 +292,8 @@ def test_malformed_messages_are_rejected_counted_and_do_not_touch_the_trajectory
                 "initial_wheelset_lateral_m": DISTURBANCE_M,
                 "state_subscribers": 1,
                 "diagnostics_period_s": 0.2,
+                # the injectors below publish forces too: name the driver the rig takes
+                "paired_driver": "/rig/current_driver",
             }
         },
     )
@@ -292,39 +303,66 @@ def test_malformed_messages_are_rejected_counted_and_do_not_touch_the_trajectory
     bad_sensors = node.create_publisher(RigSensors, "/rig/sensors", 10)
     RIG, DRIVER, CTRL = "rig_sim: loop", "current_driver", "damper_ctrl"
 
-    def stale_sensors(_k: int) -> RigSensors:
+    def run() -> int:
+        return watcher.states[max(watcher.states)].run_id
+
+    def sensors(step_index: int, run_id: int) -> RigSensors:
         return RigSensors(
-            step_index=0,
+            run_id=run_id,
+            step_index=step_index,
             bogie_frame_lateral_accel=[0.0] * 4,
             carbody_lateral_accel=[0.0] * 3,
             damper_stroke=[0.0] * 4,
             damper_stroke_rate=[0.0] * 4,
         )
 
+    def command(step_index: int, run_id: int, current: float = 1.5) -> DamperCurrent:
+        return DamperCurrent(
+            run_id=run_id, answers_step_index=step_index, mode="constant", current=[current] * 4
+        )
+
+    def force(step_index: int, run_id: int, values: list[float]) -> DamperForce:
+        return DamperForce(run_id=run_id, answers_step_index=step_index, force=values)
+
     # What each injection is, and the counters it must raise by one. The loop's subscriptions
     # keep the last 10 messages (ros_support.LOOP_QOS) and so do these writers: a burst can lose
     # some, and a test counting it would see fewer rejections than it sent. So each wave puts
     # at most one message into each subscription's queue, and the next wave is only sent once
     # every counter of this one has counted it: nothing can be dropped, and every injected
-    # message is shown rejected and counted, one by one.
+    # message is shown rejected and counted, one by one. Each message names the loop's run
+    # (read from /rig/state) unless it tests a foreign run.
+    AHEAD = 10**6  # issue 15 item 1: one such reading made every real one stale
     waves = [
         [  # force: non-finite / command: non-finite / sensors: stale (controller and driver)
-            (bad_force, lambda k: DamperForce(answers_step_index=k, force=[float("nan")] * 4),
+            (bad_force, lambda k, r: force(k, r, [float("nan")] * 4),
              [(RIG, "force_rejected_non_finite")]),
-            (bad_cmd, lambda k: DamperCurrent(answers_step_index=k, current=[float("inf")] * 4),
+            (bad_cmd, lambda k, r: command(k, r, float("inf")),
              [(DRIVER, "commands_rejected_non_finite")]),
-            (bad_sensors, stale_sensors,
+            (bad_sensors, lambda k, r: sensors(0, r),
              [(DRIVER, "sensors_rejected_stale"), (CTRL, "sensors_rejected_stale")]),
         ],
-        [  # force: wrong length / command: stale
-            (bad_force, lambda k: DamperForce(answers_step_index=k, force=[1.0, 2.0]),
+        [  # force: wrong length / command: stale / sensors: a million steps ahead
+            (bad_force, lambda k, r: force(k, r, [1.0, 2.0]),
              [(RIG, "force_rejected_wrong_length")]),
-            (bad_cmd, lambda k: DamperCurrent(answers_step_index=0, current=[1.5] * 4),
-             [(DRIVER, "commands_rejected_stale")]),
+            (bad_cmd, lambda k, r: command(0, r), [(DRIVER, "commands_rejected_stale")]),
+            (bad_sensors, lambda k, r: sensors(k + AHEAD, r),
+             [(DRIVER, "sensors_rejected_ahead"), (CTRL, "sensors_rejected_ahead")]),
         ],
-        [  # force: stale
-            (bad_force, lambda k: DamperForce(answers_step_index=0, force=[1e5] * 4),
-             [(RIG, "force_rejected_stale")]),
+        [  # force: stale / command: ahead / sensors: another run (a second rig)
+            (bad_force, lambda k, r: force(0, r, [1e3] * 4), [(RIG, "force_rejected_stale")]),
+            (bad_cmd, lambda k, r: command(k + AHEAD, r), [(DRIVER, "commands_rejected_ahead")]),
+            (bad_sensors, lambda k, r: sensors(k, r + 1),
+             [(DRIVER, "sensors_rejected_foreign_run"), (CTRL, "sensors_rejected_foreign_run")]),
+        ],
+        [  # force: 1e30 N (issue 15 item 2) / force and command: another run
+            (bad_force, lambda k, r: force(k, r, [1e30] * 4),
+             [(RIG, "force_rejected_out_of_range")]),
+            (bad_cmd, lambda k, r: command(k, r + 1),
+             [(DRIVER, "commands_rejected_foreign_run")]),
+        ],
+        [
+            (bad_force, lambda k, r: force(k, r + 1, [12345.0] * 4),
+             [(RIG, "force_rejected_foreign_run")]),
         ],
     ]  # fmt: skip
     counters = sorted({c for wave in waves for _pub, _msg, cs in wave for c in cs})
@@ -354,9 +392,9 @@ def test_malformed_messages_are_rejected_counted_and_do_not_touch_the_trajectory
         sent = dict.fromkeys(counters, 0)
         for _ in range(rounds):
             for i, wave in enumerate(waves):
-                k = max(watcher.states)
+                k, r = max(watcher.states), run()
                 for publisher, make, raised in wave:
-                    publisher.publish(make(k))
+                    publisher.publish(make(k, r))
                     for c in raised:
                         sent[c] += 1
                 watcher.spin_until(

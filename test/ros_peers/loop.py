@@ -70,7 +70,8 @@ class LoopProcesses:
         self.env = env
         self.processes: dict[str, subprocess.Popen] = {}
 
-    def start(self, *nodes: str) -> None:
+    def start(self, *nodes: str, stderr=None) -> None:
+        """Start ``nodes`` (default: all three); ``stderr``: a file for their stderr."""
         for node in nodes or NODES:
             self.processes[node] = subprocess.Popen(
                 [
@@ -82,6 +83,7 @@ class LoopProcesses:
                     str(self.params_file),
                 ],
                 env=self.env,
+                stderr=stderr,
             )
 
     def start_loop(self, watcher: Watcher) -> None:
@@ -157,9 +159,8 @@ class Watcher:
         self.commands: list[DamperCurrent] = []
         self.sensors: list[RigSensors] = []
         self.diagnostics: list[DiagnosticArray] = []
-        self._state_sub = self.node.create_subscription(
-            RigState, "/rig/state", lambda m: self.states.__setitem__(m.step_index, m), qos
-        )
+        self.runs: dict[int, dict[int, RigState]] = {}  # run_id -> step_index -> state
+        self._state_sub = self.node.create_subscription(RigState, "/rig/state", self._on_state, qos)
         self.node.create_subscription(DamperForce, "/rig/damper_force", self.forces.append, qos)
         self.node.create_subscription(
             DamperCurrent, "/rig/damper_current_cmd", self.commands.append, qos
@@ -168,6 +169,10 @@ class Watcher:
             RigSensors, "/rig/sensors", self.sensors.append, qos
         )
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, qos)
+
+    def _on_state(self, state: RigState) -> None:
+        self.states[state.step_index] = state
+        self.runs.setdefault(state.run_id, {})[state.step_index] = state
 
     def matched(self) -> bool:
         """Whether this watcher's subscriptions have matched rig_sim's /rig/state and
