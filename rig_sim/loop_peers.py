@@ -18,6 +18,11 @@ def endpoint_name(info) -> str:
     return f"{namespace}/{info.node_name}"
 
 
+def name_known(info) -> bool:
+    """The graph can list an endpoint before its node's name has been discovered."""
+    return "_NODE_NAME_UNKNOWN_" not in info.node_name
+
+
 def endpoint_gid(info) -> str:
     """A TopicEndpointInfo's GID as ros2 topic info prints it (dotted hex)."""
     return ".".join(f"{byte:02x}" for byte in info.endpoint_gid)
@@ -33,9 +38,14 @@ class PublisherCensus:
         self.force_topic = force_topic
         self.foreign_forces: list[str] = []
         self.foreign_rigs: list[str] = []
+        self.unnamed = 0  # publishers whose node name the graph does not know yet
 
     def paired_present(self, force_publishers: Iterable) -> bool:
-        """A named paired driver is among the publishers (always true when none is named)."""
+        """Every force publisher's node name is known, and a named paired driver is among
+        them (a lockstep start waits for both)."""
+        force_publishers = list(force_publishers)
+        if not all(name_known(info) for info in force_publishers):
+            return False
         names = {endpoint_name(info) for info in force_publishers}
         return not self.configured or self.configured in names
 
@@ -44,8 +54,14 @@ class PublisherCensus:
     ) -> None:
         """Take the graph's publishers; with ``pair`` (the run has started), a sole force
         publisher becomes the paired driver if none is yet."""
-        forces = [(endpoint_name(info), endpoint_gid(info)) for info in force_publishers]
-        if pair and not self.paired and len(forces) == 1:
+        force_publishers = list(force_publishers)
+        self.unnamed = sum(not name_known(info) for info in force_publishers)
+        forces = [
+            (endpoint_name(info), endpoint_gid(info))
+            for info in force_publishers
+            if name_known(info)
+        ]
+        if pair and not self.paired and len(forces) == 1 and not self.unnamed:
             self.paired = forces[0][0]
         self.foreign_forces = [
             f"{name} (GID {gid})" for name, gid in forces if self.paired and name != self.paired
@@ -55,7 +71,7 @@ class PublisherCensus:
         self.foreign_rigs = [
             f"{endpoint_name(info)} (GID {endpoint_gid(info)})"
             for info in sensors_publishers
-            if endpoint_name(info) != self.own_name
+            if name_known(info) and endpoint_name(info) != self.own_name
         ]
 
     def refusal(self) -> str:

@@ -354,25 +354,24 @@ class RigSimNode(Node):
 
     def _diagnostics_snapshot(self, error: str = ""):
         station = self.station
-        level, message = ros.OK, "running"
         intruders = self.census.intruders()
-        if error:
-            level, message = ros.ERROR, error
-        elif station.divergence is not None:
-            level, message = ros.ERROR, self._divergence_text()
-        elif station.fail_safe_active:
-            level, message = (
-                ros.ERROR,
-                ("current_driver silent: applying the off-state (0 A) damper force"),
-            )
-        elif intruders:
-            level, message = ros.ERROR, intruders
-        elif station.driver_watchdog_active:
-            level, message = (
-                ros.ERROR,
-                "damper_ctrl silent: current_driver's watchdog holds the coils at 0 A "
+        errors = [
+            text
+            for text in (
+                error,
+                station.divergence is not None and self._divergence_text(),
+                station.fail_safe_active
+                and "current_driver silent: applying the off-state (0 A) damper force",
+                station.driver_watchdog_active
+                and "damper_ctrl silent: current_driver's watchdog holds the coils at 0 A "
                 "(passive-off)",
+                intruders,
             )
+            if text
+        ]
+        level, message = ros.OK, "running"
+        if errors:  # every fault at once: one can hide behind another
+            level, message = ros.ERROR, "; ".join(errors)
         elif not self.started:
             level, message = ros.WARN, "waiting for damper_ctrl and current_driver"
         elif station.counters.rejected_total:
@@ -382,6 +381,7 @@ class RigSimNode(Node):
             "mode": self.values["mode"],
             "run_id": station.run_id,
             "paired_driver": self.census.paired_description(),
+            "foreign_publishers": intruders,
             "step_index": station.step_index,
             "sim_time_s": f"{station.step_index * self.period_s:.6f}",
             "speed_kmh": f"{station.simulator.speed_mps * 3.6:.3f}",

@@ -298,11 +298,11 @@ def test_a_foreign_force_publisher_is_named_and_its_forces_are_not_applied(
         )
         positions = np.array([s.position for s in watcher.states.values()])
         assert loop.running("rig_sim")
-        message = watcher.latest_status("rig_sim: loop").message
+        named = watcher.status_value("rig_sim: loop", "foreign_publishers")
     finally:
         loop.stop()
-    print(message)
-    assert "/loop_watcher (GID" in message
+    print(named)
+    assert "/loop_watcher (GID" in named
     assert np.all(np.isfinite(positions)) and np.abs(positions).max() < 0.05
 
 
@@ -332,23 +332,36 @@ def test_a_flood_of_stale_and_foreign_forces_does_not_trip_the_fail_safe(
             "the loop out of the start-up fail-safe",
         )
         run = int(watcher.status_value("rig_sim: loop", "run_id"))
-        entries_before = int(watcher.status_value("rig_sim: loop", "fail_safe_entries"))
-        flood = subprocess.run(
-            [sys.executable, "-m", "test.ros_peers.flood", str(run), str(flood_s)],
-            env=ros_env,
-            capture_output=True,
-            text=True,
-            timeout=STARTUP_CEILING_S,
-        )
-        assert flood.returncode == 0, flood.stderr
-        diagnostics_seen = len(watcher.diagnostics)
-        watcher.spin_until(lambda: len(watcher.diagnostics) > diagnostics_seen + 3, 30, "diag")
-        values = Watcher.values(watcher.latest_status("rig_sim: loop"))
+
+        def flood(*dry: str) -> tuple[str, dict[str, str]]:
+            """Run the flooder; rig_sim's loop values once its diagnostics are past it."""
+            entries = int(watcher.status_value("rig_sim: loop", "fail_safe_entries"))
+            done = subprocess.run(
+                [sys.executable, "-m", "test.ros_peers.flood", str(run), str(flood_s), "2", *dry],
+                env=ros_env,
+                capture_output=True,
+                text=True,
+                timeout=STARTUP_CEILING_S,
+            )
+            assert done.returncode == 0, done.stderr
+            seen = len(watcher.diagnostics)
+            watcher.spin_until(lambda: len(watcher.diagnostics) > seen + 3, 30, "diagnostics")
+            values = Watcher.values(watcher.latest_status("rig_sim: loop"))
+            values["entries_during"] = int(values["fail_safe_entries"]) - entries
+            return done.stdout.strip(), values
+
+        # Control: the same CPU load without a message sent (a late answer because the
+        # flooder took a core is not the flood's doing).
+        control_line, control = flood("dry")
+        flood_line, values = flood()
     finally:
         loop.stop()
     rejected = int(values["force_rejected_foreign_run"]) + int(values["force_rejected_stale"])
-    print(flood.stdout.strip(), f"; rejected {rejected}; values {values}")
-    sent = int(flood.stdout.split("sent ")[1].split()[0])
+    print(
+        f"{control_line}: {control['entries_during']} fail-safe entries; {flood_line}: "
+        f"{values['entries_during']} entries, {rejected} forces rejected in all"
+    )
+    sent = int(flood_line.split("sent ")[1].split()[0])
     # (a reliable KEEP_LAST writer overwrites what a reader has not taken: not all arrive)
     assert 0 < rejected <= sent, (rejected, sent)
-    assert int(values["fail_safe_entries"]) == entries_before, values
+    assert values["entries_during"] <= control["entries_during"], (control, values)
