@@ -22,6 +22,7 @@ import time
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from roller_rig_msgs.msg import DamperForce, RecorderProgress, RigSensors, RigState
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -59,8 +60,9 @@ class RigSimNode(Node):
         self.create_subscription(
             DamperForce,
             "damper_force",
-            ros.locked(self.loop_lock, self._on_force),
+            ros.locked(self.loop_lock, self._on_force_bytes),
             ros.ANSWER_SUBSCRIPTION_QOS,
+            raw=True,  # the run id is read from the bytes: a flood is cheap to reject
         )
         self.recorders = RecorderGate(
             self.values["recorders"] if self.lockstep else 0, self.values["recorder_max_lag_steps"]
@@ -161,6 +163,14 @@ class RigSimNode(Node):
             self._fail(f"{waiting_for} within {allowed} s (lockstep timeout)")
         elif waited > 0.2 and not self._publish_pending:
             self.sensors_pub.publish(self._sensors_msg)  # ask again: peers answer repeats
+
+    def _on_force_bytes(self, serialized: bytes) -> None:
+        identity = ros.loop_message_identity(serialized)
+        run_id = None if identity is None else identity[0]
+        if run_id != self.station.run_id:
+            self.station.reject_foreign_run(run_id)
+            return
+        self._on_force(deserialize_message(serialized, DamperForce))
 
     def _on_force(self, msg: DamperForce) -> None:
         if self.finished.done():

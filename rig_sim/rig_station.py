@@ -120,6 +120,13 @@ class RigStation:
         self.counters.accepted += 1
         return force
 
+    def reject_foreign_run(self, run_id: int | None) -> None:
+        """Count a force that names another run (None: not a loop message at all)."""
+        named = "no run" if run_id is None else f"run {run_id}"
+        self.counters.reject(
+            RejectedInput("foreign_run", f"force names {named}, this rig runs {self.run_id}")
+        )
+
     def on_force(
         self,
         answers_step_index: int,

@@ -161,3 +161,21 @@ def test_a_publisher_whose_node_name_is_not_yet_known_is_neither_paired_nor_name
     assert census.paired == "" and not census.intruders()
     census.update([_info("current_driver")])
     assert census.paired == "/rig/current_driver"
+
+
+@pytest.mark.parametrize("frame_id", ["", "rig", "a_longer_frame_name"])
+def test_the_run_id_is_read_from_the_serialized_force_without_deserialising(frame_id):
+    from rclpy.serialization import serialize_message
+    from roller_rig_msgs.msg import DamperForce, RigSensors
+
+    from rig_studies.ros_support import loop_message_identity
+
+    for message in (
+        DamperForce(run_id=2**63 + 5, answers_step_index=77, force=[1.0] * 4),
+        RigSensors(run_id=9, step_index=2**40),
+    ):
+        message.header.frame_id = frame_id
+        step = getattr(message, "answers_step_index", None) or message.step_index
+        assert loop_message_identity(serialize_message(message)) == (message.run_id, step)
+    assert loop_message_identity(b"\x00\x01\x00\x00") is None
+    assert loop_message_identity(b"\x12\x34" + bytes(40)) is None
