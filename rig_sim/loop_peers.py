@@ -29,49 +29,54 @@ def endpoint_gid(info) -> str:
 
 
 class PublisherCensus:
-    """The publishers of /rig/damper_force and /rig/sensors, and who should not be one."""
+    """The publishers of /rig/damper_force and /rig/sensors, and who should not be one.
+
+    The paired driver is kept by its endpoint GID: the graph can list an endpoint before
+    its node's name is discovered (then shown as "(name not yet discovered)"), and a
+    pairing by name once made the real driver look foreign."""
 
     def __init__(self, paired_driver: str, own_name: str, force_topic: str) -> None:
         self.configured = paired_driver
-        self.paired = paired_driver  # '' until the sole publisher is seen
         self.own_name = own_name
         self.force_topic = force_topic
+        self.paired_gid = ""
+        self.paired_name = paired_driver
         self.foreign_forces: list[str] = []
         self.foreign_rigs: list[str] = []
-        self.unnamed = 0  # publishers whose node name the graph does not know yet
 
     def paired_present(self, force_publishers: Iterable) -> bool:
-        """Every force publisher's node name is known, and a named paired driver is among
-        them (a lockstep start waits for both)."""
-        force_publishers = list(force_publishers)
-        if not all(name_known(info) for info in force_publishers):
-            return False
-        names = {endpoint_name(info) for info in force_publishers}
-        return not self.configured or self.configured in names
+        """A driver named by paired_driver is among the publishers (true if none is named):
+        a lockstep start waits for it."""
+        return not self.configured or any(
+            endpoint_name(info) == self.configured for info in force_publishers
+        )
 
     def update(
         self, force_publishers: Iterable, sensors_publishers: Iterable = (), *, pair: bool = True
     ) -> None:
-        """Take the graph's publishers; with ``pair`` (the run has started), a sole force
-        publisher becomes the paired driver if none is yet."""
-        force_publishers = list(force_publishers)
-        self.unnamed = sum(not name_known(info) for info in force_publishers)
-        forces = [
-            (endpoint_name(info), endpoint_gid(info))
-            for info in force_publishers
-            if name_known(info)
-        ]
-        if pair and not self.paired and len(forces) == 1 and not self.unnamed:
-            self.paired = forces[0][0]
-        self.foreign_forces = [
-            f"{name} (GID {gid})" for name, gid in forces if self.paired and name != self.paired
-        ]
-        if not self.paired and len(forces) > 1:
-            self.foreign_forces = [f"{name} (GID {gid})" for name, gid in forces]
+        """Take the graph's publishers; with ``pair`` (the run has started) the paired
+        driver is chosen if it is not yet: the one paired_driver names, else the sole one."""
+        forces = [(endpoint_gid(info), _shown_name(info)) for info in force_publishers]
+        if pair and not self.paired_gid:
+            chosen = [
+                (gid, name)
+                for gid, name in forces
+                if (name == self.configured if self.configured else len(forces) == 1)
+            ]
+            if chosen:
+                self.paired_gid, self.paired_name = chosen[0]
+        if self.paired_gid:
+            names = dict(forces)
+            if names.get(self.paired_gid, "").startswith("/"):
+                self.paired_name = names[self.paired_gid]  # the name arrived later
+        unpaired = [(gid, name) for gid, name in forces if gid != self.paired_gid]
+        if not self.paired_gid and len(forces) < 2:
+            unpaired = []  # nothing to tell apart yet
+        self.foreign_forces = [f"{name} (GID {gid})" for gid, name in unpaired]
         self.foreign_rigs = [
-            f"{endpoint_name(info)} (GID {endpoint_gid(info)})"
+            f"{_shown_name(info)} (GID {endpoint_gid(info)})"
             for info in sensors_publishers
-            if name_known(info) and endpoint_name(info) != self.own_name
+            if endpoint_name(info) != self.own_name
         ]
 
     def refusal(self) -> str:
@@ -79,9 +84,8 @@ class PublisherCensus:
         and none named by paired_driver (a named one makes the others ERRORs only)."""
         if self.foreign_forces and not self.configured:
             return (
-                f"refusing to start: {self.force_topic} has publishers other than the paired "
-                f"driver {self.paired or '(none paired: more than one at start)'}: "
-                f"{', '.join(self.foreign_forces)} (set paired_driver to choose one)"
+                f"refusing to start: {self.force_topic} has more than one publisher and "
+                f"paired_driver names none: {', '.join(self.foreign_forces)}"
             )
         return ""
 
@@ -90,15 +94,21 @@ class PublisherCensus:
         parts = []
         if self.foreign_forces:
             parts.append(
-                f"foreign publisher on {self.force_topic} (paired: {self.paired or 'none'}): "
-                + ", ".join(self.foreign_forces)
+                f"foreign publisher on {self.force_topic} (paired: "
+                f"{self.paired_description()}): " + ", ".join(self.foreign_forces)
             )
         if self.foreign_rigs:
             parts.append("another rig publishes the sensors: " + ", ".join(self.foreign_rigs))
         return "; ".join(parts)
 
     def paired_description(self) -> str:
-        return self.paired or "(not yet paired)"
+        if not self.paired_gid:
+            return "(not yet paired)"
+        return f"{self.paired_name} (GID {self.paired_gid})"
+
+
+def _shown_name(info) -> str:
+    return endpoint_name(info) if name_known(info) else "(name not yet discovered)"
 
 
 class RecorderGate:

@@ -68,9 +68,9 @@ def _info(name: str, namespace: str = "/rig", gid: int = 1):
 def test_the_sole_force_publisher_at_start_is_paired_and_any_other_is_named():
     census = PublisherCensus("", "/rig/rig_sim", "/rig/damper_force")
     census.update([_info("current_driver")], pair=False)
-    assert census.paired == "" and not census.intruders()  # not started: nobody paired yet
+    assert census.paired_gid == "" and not census.intruders()  # not started: none paired
     census.update([_info("current_driver")])
-    assert census.paired == "/rig/current_driver"
+    assert census.paired_description() == "/rig/current_driver (GID " + ".".join(["01"] * 16) + ")"
     census.update([_info("current_driver"), _info("intruder", "/", 0xAB)])
     assert "/intruder (GID " + ".".join(["ab"] * 16) + ")" in census.intruders()
     census.update([_info("current_driver")], [_info("rig_sim"), _info("rig_sim", "/other")])
@@ -78,14 +78,15 @@ def test_the_sole_force_publisher_at_start_is_paired_and_any_other_is_named():
 
 
 def test_two_force_publishers_at_a_lockstep_start_refuse_unless_one_is_named():
-    two = [_info("current_driver"), _info("tool", "/")]
+    two = [_info("current_driver"), _info("tool", "/", 2)]
     census = PublisherCensus("", "/rig/rig_sim", "/rig/damper_force")
     census.update(two)
     assert "refusing to start" in census.refusal() and "/tool" in census.refusal()
     named = PublisherCensus("/rig/current_driver", "/rig/rig_sim", "/rig/damper_force")
-    assert not named.paired_present([_info("tool", "/")])  # waits for the named driver
+    assert not named.paired_present([_info("tool", "/", 2)])  # waits for the named driver
     named.update(two)
     assert named.refusal() == "" and "/tool" in named.intruders()
+    assert named.intruders().endswith(": /tool (GID " + ".".join(["02"] * 16) + ")")
 
 
 def test_a_recorder_holds_a_step_until_it_has_the_one_its_lag_allows():
@@ -151,16 +152,16 @@ def test_a_diverging_run_stops_at_the_bound_with_its_last_finite_state():
     assert loop.rig.step_index == steps
 
 
-def test_a_publisher_whose_node_name_is_not_yet_known_is_neither_paired_nor_named():
-    """Discovery lists an endpoint before its node's name: pairing with it named the real
-    driver a foreign publisher (seen under load)."""
-    unknown = _info("_NODE_NAME_UNKNOWN_", "_NODE_NAMESPACE_UNKNOWN_")
+def test_the_paired_driver_is_kept_by_gid_when_its_name_is_discovered_late():
+    """Discovery lists an endpoint before its node's name: pairing by name once made the
+    real driver look foreign (seen under load)."""
+    unknown = _info("_NODE_NAME_UNKNOWN_", "_NODE_NAMESPACE_UNKNOWN_", 7)
     census = PublisherCensus("", "/rig/rig_sim", "/rig/damper_force")
-    assert not census.paired_present([unknown])  # a lockstep start waits for the name
     census.update([unknown])
-    assert census.paired == "" and not census.intruders()
-    census.update([_info("current_driver")])
-    assert census.paired == "/rig/current_driver"
+    assert "(name not yet discovered)" in census.paired_description()
+    census.update([_info("current_driver", "/rig", 7)])
+    assert census.paired_description().startswith("/rig/current_driver (GID 07.")
+    assert not census.intruders()
 
 
 @pytest.mark.parametrize("frame_id", ["", "rig", "a_longer_frame_name"])
