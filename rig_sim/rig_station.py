@@ -11,9 +11,9 @@
 
 from __future__ import annotations
 
+import array
 import math
 import time
-from collections import deque
 
 import numpy as np
 
@@ -132,13 +132,19 @@ class RealtimeSchedule:
     instead: each skipped period counts as a miss and as ``skipped``, and from then on
     simulated time trails the wall clock by the skipped periods.
 
-    Period error, as before: |interval between consecutive step starts - T|; lateness:
-    step start - its due time; duration: step start to published. All kept for the last
-    ``keep`` steps.
+    Period error: |interval between consecutive step starts - T|; lateness: step start -
+    its due time; duration: step start to published. Counts and maxima cover the whole
+    run; the p50/p99 percentiles cover the last ``window`` steps (default 120 000: two
+    minutes at 1 kHz, longer than bench/bench_ros.py's runs). They are kept in three
+    float64 ring buffers (array.array) allocated up front, 3 × 8 B × ``window`` = 2.9 MB,
+    so memory does not grow with the run (issue 15: 600 000-entry deques of Python floats
+    grew rig_sim's RSS by ~61 MB over its first ten minutes). Not a streaming quantile
+    sketch: on this machine hdrhistogram's record_value took 35 µs and ddsketch's add
+    4.5 µs per value, with three values per 1 ms step; a ring slot costs well under 0.1 µs.
     """
 
     def __init__(
-        self, period_s: float, start_s: float, max_catch_up: int = 10, keep: int = 600_000
+        self, period_s: float, start_s: float, max_catch_up: int = 10, window: int = 120_000
     ) -> None:
         self.period_s = period_s
         self.start_s = start_s
@@ -148,9 +154,16 @@ class RealtimeSchedule:
         self.misses = 0
         self.skipped = 0
         self.worst_lateness_s = 0.0
-        self.starts: deque[float] = deque(maxlen=keep)
-        self.lateness: deque[float] = deque(maxlen=keep)
-        self.durations: deque[float] = deque(maxlen=keep)
+        self.worst_period_error_s = 0.0
+        self.worst_duration_s = 0.0
+        self.window = window
+        # array.array: its item assignment costs a third of a numpy array's; zero-filled
+        # now, so the whole window is resident from the start and RSS stays flat
+        self._period_errors = array.array("d", bytes(8 * window))
+        self._lateness = array.array("d", bytes(8 * window))
+        self._durations = array.array("d", bytes(8 * window))
+        self._intervals = 0  # period errors recorded (one fewer than steps)
+        self._last_start_s: float | None = None
 
     def next_start_s(self) -> float:
         return self.start_s + self.slot * self.period_s
@@ -167,10 +180,21 @@ class RealtimeSchedule:
         if finished_s > due + self.period_s:
             self.misses += 1
         lateness = started_s - due
-        self.worst_lateness_s = max(self.worst_lateness_s, lateness)
-        self.starts.append(started_s)
-        self.lateness.append(lateness)
-        self.durations.append(finished_s - started_s)
+        duration = finished_s - started_s
+        if lateness > self.worst_lateness_s:  # (comparisons: cheaper than max() per step)
+            self.worst_lateness_s = lateness
+        if duration > self.worst_duration_s:
+            self.worst_duration_s = duration
+        if self._last_start_s is not None:
+            error = abs(started_s - self._last_start_s - self.period_s)
+            if error > self.worst_period_error_s:
+                self.worst_period_error_s = error
+            self._period_errors[self._intervals % self.window] = error
+            self._intervals += 1
+        self._last_start_s = started_s
+        slot = self.steps % self.window
+        self._lateness[slot] = lateness
+        self._durations[slot] = duration
         self.steps += 1
         self.slot += 1
         # Slots whose due time has passed by whole periods (the current one excluded).
@@ -181,21 +205,27 @@ class RealtimeSchedule:
             self.skipped += overdue
 
     def summary(self, rate_hz: float) -> str:
-        """One line: misses, skipped periods, period error and lateness percentiles."""
-        starts = np.asarray(self.starts)
-        errors_ms = np.abs(np.diff(starts) - self.period_s) * 1e3
-        late_ms = np.asarray(self.lateness) * 1e3
-        p50, p99, worst = np.percentile(errors_ms, [50, 99, 100]) if errors_ms.size else (0, 0, 0)
-        l99, lmax = np.percentile(late_ms, [99, 100]) if late_ms.size else (0, 0)
-        took_ms = np.asarray(self.durations) * 1e3
+        """One line: misses, skipped periods, period error, lateness and step+publish time
+        (percentiles over the last ``window`` steps, maxima over the whole run)."""
+
+        def kept_ms(ring: array.array, count: int) -> np.ndarray:
+            return np.frombuffer(ring, dtype=float)[: min(count, self.window)] * 1e3
+
+        errors_ms = kept_ms(self._period_errors, self._intervals)
+        late_ms = kept_ms(self._lateness, self.steps)
+        took_ms = kept_ms(self._durations, self.steps)
+        p50, p99 = np.percentile(errors_ms, [50, 99]) if errors_ms.size else (0, 0)
+        l99 = np.percentile(late_ms, 99) if late_ms.size else 0
         d50, d99 = np.percentile(took_ms, [50, 99]) if took_ms.size else (0, 0)
+        worst, lmax = self.worst_period_error_s * 1e3, self.worst_lateness_s * 1e3
         return (
             f"realtime: {self.steps} steps at {rate_hz:.0f} Hz, deadline misses "
             f"{self.misses} ({100 * self.misses / max(self.steps + self.skipped, 1):.3f} %), "
             "skipped periods "
             f"{self.skipped}, period error p50 {p50:.3f} ms p99 {p99:.3f} ms max {worst:.3f} ms"
             f", lateness p99 {l99:.3f} ms max {lmax:.3f} ms, step+publish p50 {d50:.3f} ms "
-            f"p99 {d99:.3f} ms"
+            f"p99 {d99:.3f} ms max {self.worst_duration_s * 1e3:.3f} ms "
+            f"(percentiles: last {min(self.steps, self.window)} steps)"
         )
 
 

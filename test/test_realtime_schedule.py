@@ -52,3 +52,24 @@ def test_sleep_until_due_never_returns_before_the_slot_is_due():
         woke = time.monotonic()
         assert woke >= schedule.next_start_s()
         schedule.record(woke, woke)
+
+
+def test_percentiles_cover_the_last_window_steps_and_maxima_the_whole_run():
+    """Issue 15: the timing record is bounded (fixed ring buffers) whatever the run's length,
+    so percentiles cover the newest ``window`` steps, while maxima and counts stay exact."""
+    schedule = RealtimeSchedule(T, start_s=0.0, window=100)
+    due = schedule.next_start_s()
+    schedule.record(due + 0.5 * T, due + 0.9 * T)  # one late, slow step at the start
+    for _ in range(300):
+        due = schedule.next_start_s()
+        schedule.record(due, due + 0.2 * T)
+    line = schedule.summary(1 / T)
+    assert schedule.steps == 301
+    # the slow first step is out of the window: percentiles see only the 0.2 ms steps
+    assert "step+publish p50 0.200 ms p99 0.200 ms max 0.400 ms" in line
+    assert "lateness p99 0.000 ms max 0.500 ms" in line
+    assert "(percentiles: last 100 steps)" in line
+    assert all(
+        len(ring) == 100
+        for ring in (schedule._lateness, schedule._durations, schedule._period_errors)
+    )
