@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Lint, then the test suite. Called by `./rig test` with the workspace sourced.
 # Default: fast suite (slow studies skipped). RIG_TEST_SLOW=1 (set by CI) also runs
-# the studies marked slow, in a second stage. Extra arguments go to pytest.
+# the studies marked slow, in a second stage; RIG_TEST_SOAK=1 (set by CI) the memory
+# soak marked soak, in a third. Extra arguments go to pytest.
 set -uo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -29,5 +30,11 @@ if [[ "${RIG_TEST_SLOW:-0}" == "1" ]]; then
   run_pytest -q -m slow --run-slow "$@"
   rc=$?
   [[ $rc -eq 5 ]] && rc=0   # no slow tests yet is fine
-  exit $rc
+  [[ $rc -eq 0 ]] || exit $rc
+fi
+if [[ "${RIG_TEST_SOAK:-0}" == "1" ]]; then
+  # the real-time memory soak (test/test_soak.py): RIG_SOAK_MINUTES simulated minutes
+  # (default 30); -rP prints its RSS table, RIG_SOAK_CSV keeps the curve
+  echo "[test] pytest (soak, ${RIG_SOAK_MINUTES:-30} min in real time)"
+  run_pytest -q -rP -m soak --run-soak "$@" || exit $?
 fi

@@ -1,4 +1,4 @@
-"""Test-suite wiring: DDS isolation per test process and the ``slow`` marker.
+"""Test-suite wiring: DDS isolation per test process, the ``slow`` and ``soak`` markers.
 
 Every test process (the main one and each pytest-xdist worker) holds its own
 ROS_DOMAIN_ID, taken with an exclusive lock file so that concurrent test runs on
@@ -22,6 +22,7 @@ if str(REPO_ROOT) not in sys.path:
 
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--run-slow", action="store_true", help="also run tests marked slow")
+    parser.addoption("--run-soak", action="store_true", help="also run tests marked soak")
 
 
 # The environment file's default domain (scripts/setup.sh): loops started by hand
@@ -41,12 +42,16 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    if config.getoption("--run-slow"):
-        return
-    skip_slow = pytest.mark.skip(reason="slow study: run with --run-slow (CI does)")
-    for item in items:
-        if "slow" in item.keywords:
-            item.add_marker(skip_slow)
+    skips = {
+        "slow": pytest.mark.skip(reason="slow study: run with --run-slow (CI does)"),
+        "soak": pytest.mark.skip(reason="30-minute soak: run with --run-soak -m soak (CI does)"),
+    }
+    for marker, skip in skips.items():
+        if config.getoption(f"--run-{marker}"):
+            continue
+        for item in items:
+            if marker in item.keywords:
+                item.add_marker(skip)
 
 
 @pytest.fixture
