@@ -102,7 +102,8 @@ def test_realtime_loop_memory_plateaus_over_a_long_run(tmp_path, ros_env):
             watch.spin_for(0.2)
         pids = {node: loop.processes[node].pid for node in NODES}
         start = time.monotonic()
-        ceiling = start + MINUTES * 60 * 1.5 + 120  # skipped periods make sim time trail
+        # a loaded machine skips periods, so simulated time trails the wall clock (seen: 0.6)
+        ceiling = start + MINUTES * 60 * 3 + 600
         half: dict[str, str] = {}
         with csv_path.open("w", newline="") as handle:
             out = csv.writer(handle)
@@ -133,7 +134,7 @@ def test_realtime_loop_memory_plateaus_over_a_long_run(tmp_path, ros_env):
     wall, sim = data[:, 0], data[:, 1]
     report = [f"soak {MINUTES:g} min, RSS [MB] (CSV: {csv_path})"]
     for minute in sorted({m for m in (0, 5, 10, 20, 30) if m < MINUTES} | {MINUTES}):
-        i = int(np.argmin(np.abs(wall - minute * 60)))
+        i = int(np.nanargmin(np.abs(sim - minute * 60)))  # the sample nearest that sim time
         cells = ", ".join(f"{n} {data[i, 2 + k] / 1024:.1f}" for k, n in enumerate(NODES))
         report.append(f"  t={wall[i] / 60:5.1f} min (sim {sim[i] / 60:5.1f}): {cells}")
     print("\n".join(report))
