@@ -35,6 +35,7 @@ setup(
         share("config/dampers", "config/dampers/*.yaml"),
         share("config/scenarios", "config/scenarios/*.yaml"),
         share("config/excitation", "config/excitation/*"),
+        share("config/dds", "config/dds/*.xml"),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

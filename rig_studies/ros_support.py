@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import array
 from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -341,12 +342,62 @@ def _run_to_end(coroutine) -> None:
         pass
 
 
-def default_to_localhost() -> None:
-    """Keep DDS discovery on this machine unless the user opened it explicitly
-    (README, "Lab network"): the product's default is loopback only."""
+# Fast DDS 2.14 (the Jazzy wheels) reads the first; Fast DDS 3 renamed it to the second.
+PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+FAST_DDS_RMWS = ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
+
+
+def localhost_profile() -> Path:
+    """The loopback-only Fast DDS profile shipped with the package (config/dds)."""
+    from rig_sim.resources import config_dir
+
+    return config_dir() / "dds" / "fastdds_localhost.xml"
+
+
+def default_to_localhost() -> str:
+    """Keep DDS on this machine unless the user opened it explicitly (README, "Lab
+    network"): discovery on loopback and, with Fast DDS, every socket on loopback too.
+
+    Unset ``ROS_AUTOMATIC_DISCOVERY_RANGE`` becomes LOCALHOST. Under LOCALHOST rmw_fastrtps
+    (jazzy) adds a UDPv4 transport without an interface whitelist, bound to 0.0.0.0 and the
+    LAN addresses (issue 15); so, unless the user set a Fast DDS profile of their own or
+    another RMW, this process runs rmw with SYSTEM_DEFAULT (rmw then leaves the participant
+    to the XML profile) and :func:`localhost_profile`, which sets LOCALHOST's discovery
+    (unicast to 127.0.0.1, no multicast) on loopback-only transports. Under any other
+    range (SUBNET: the lab network) our profile, if inherited, is dropped. Called before
+    ``rclpy.init``; child processes inherit the result. Returns what was done (for logs).
+    """
     import os
 
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = os.environ
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    discovery = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+    ours = localhost_profile()
+    profiles = [env[name] for name in PROFILE_VARIABLES if name in env]
+    inherited = bool(profiles) and all(_same_file(path, ours) for path in profiles)
+    if env.get("RMW_IMPLEMENTATION", "") not in FAST_DDS_RMWS or (profiles and not inherited):
+        return f"discovery {discovery}, DDS configuration left to the user"
+    if discovery == "LOCALHOST" and ours.is_file():
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(ours)
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+        return f"discovery LOCALHOST, loopback-only sockets ({ours.name})"
+    if discovery == "SYSTEM_DEFAULT" and inherited:
+        return f"discovery LOCALHOST, loopback-only sockets ({ours.name})"  # set by a parent
+    for name in PROFILE_VARIABLES:
+        if inherited:
+            env.pop(name, None)
+    return f"discovery {discovery}, Fast DDS defaults"
+
+
+def _same_file(path: str, other: Path) -> bool:
+    """Whether ``path`` holds ``other``'s bytes: the environment file names the source
+    tree's copy, an installed node finds the share directory's."""
+    import contextlib
+    import filecmp
+
+    with contextlib.suppress(OSError):
+        return filecmp.cmp(path, other, shallow=False)
+    return False
 
 
 def _with_info(subscription) -> bool:
@@ -456,7 +507,7 @@ def run_node(make_node, name: str, args: list[str] | None = None) -> int:
     )
     from rig_sim.config_errors import report as report_config_error
 
-    default_to_localhost()
+    dds = default_to_localhost()
     argv = sys.argv if args is None else args
     try:
         check_parameter_files(ros_arguments(argv)[1])
@@ -475,6 +526,8 @@ def run_node(make_node, name: str, args: list[str] | None = None) -> int:
     except CONFIG_ERRORS as error:  # an invalid parameter or configuration file: say which
         rclpy.try_shutdown()
         return report_config_error(name, error)
+    # which domain and DDS configuration: what an external node must match (README)
+    node.get_logger().info(f"ROS_DOMAIN_ID {node.context.get_domain_id()}, {dds}")
     try:
         return spin_node(node, getattr(node, "finished", None))
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -99,9 +99,22 @@ export CMAKE_PREFIX_PATH="$VENV\${CMAKE_PREFIX_PATH:+:\$CMAKE_PREFIX_PATH}"
 source "$ROOT/install/setup.bash"
 # The executables live where ros2 run looks (lib/roller_rig); put them on PATH too.
 export PATH="$ROOT/install/roller_rig/lib/roller_rig:\$PATH"
-# DDS discovery stays on this machine unless you open it (see README, "Lab network").
+# DDS stays on this machine unless you open it (see README, "Lab network"): discovery on
+# loopback and, with Fast DDS, every socket on loopback (config/dds/fastdds_localhost.xml;
+# not over a profile of your own, not under SUBNET).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="\${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export ROS_DOMAIN_ID="\${ROS_DOMAIN_ID:-42}"
+if [[ "\$ROS_AUTOMATIC_DISCOVERY_RANGE" == LOCALHOST \\
+      && -z "\${FASTRTPS_DEFAULT_PROFILES_FILE+set}\${FASTDDS_DEFAULT_PROFILES_FILE+set}" ]]; then
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$ROOT/install/roller_rig/share/roller_rig/config/dds/fastdds_localhost.xml"
+fi
+# A default domain per user (215-232 by user id), so that two users' loops on one machine
+# do not meet unless their ids are 18 apart: then export ROS_DOMAIN_ID. 0-101 and 215-232
+# keep clear of Linux's ephemeral ports (ROS 2 docs, "About Domain ID"); tests take 1-100.
+if [[ -z "\${ROS_DOMAIN_ID:-}" ]]; then
+  export ROS_DOMAIN_ID="\$(( 215 + \$(id -u) % 18 ))"
+fi
+printf '[roller_rig] ROS_DOMAIN_ID=%s, ROS_AUTOMATIC_DISCOVERY_RANGE=%s\\n' \\
+  "\$ROS_DOMAIN_ID" "\$ROS_AUTOMATIC_DISCOVERY_RANGE" >&2
 # What a ROS install's setup.bash sets (ros_environment); ros2 doctor and tools read them.
 export ROS_DISTRO=jazzy ROS_VERSION=2 ROS_PYTHON_VERSION=3
 ENV

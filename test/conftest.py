@@ -25,17 +25,12 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--run-soak", action="store_true", help="also run tests marked soak")
 
 
-# The environment file's default domain (scripts/setup.sh): loops started by hand
-# (rig_bringup, rigctl demo) sit there without taking a lock, so tests never use it.
-INTERACTIVE_DOMAIN_ID = 42
-
-
 def pytest_configure(config: pytest.Config) -> None:
     from rig_studies.ros_domains import reserve_domain_id
 
+    # 1-100; loops started by hand (rig_bringup, rigctl demo) take no lock but sit on the
+    # environment file's per-user default, 215-232 (scripts/setup.sh), out of this range
     domain_id = reserve_domain_id()
-    while domain_id == INTERACTIVE_DOMAIN_ID:  # keep its lock (unused), take the next one
-        domain_id = reserve_domain_id()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     os.environ.setdefault("MPLBACKEND", "Agg")
