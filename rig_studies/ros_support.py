@@ -383,15 +383,15 @@ def default_to_localhost() -> str:
         return f"discovery LOCALHOST, loopback-only sockets ({ours.name})"
     if discovery == "SYSTEM_DEFAULT" and inherited:
         return f"discovery LOCALHOST, loopback-only sockets ({ours.name})"  # set by a parent
-    for name in PROFILE_VARIABLES:
-        if inherited:
+    if inherited:  # loopback only: not for SUBNET (the lab network) nor anything else
+        for name in PROFILE_VARIABLES:
             env.pop(name, None)
     return f"discovery {discovery}, Fast DDS defaults"
 
 
 def _same_file(path: str, other: Path) -> bool:
-    """Whether ``path`` holds ``other``'s bytes: the environment file names the source
-    tree's copy, an installed node finds the share directory's."""
+    """Whether ``path`` holds ``other``'s bytes: the environment file names install/'s
+    copy, a node run from the source tree finds config/'s."""
     import contextlib
     import filecmp
 
