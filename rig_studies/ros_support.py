@@ -526,9 +526,10 @@ def run_node(make_node, name: str, args: list[str] | None = None) -> int:
     except CONFIG_ERRORS as error:  # an invalid parameter or configuration file: say which
         rclpy.try_shutdown()
         return report_config_error(name, error)
-    # which domain and DDS configuration: what an external node must match (README)
-    node.get_logger().info(f"ROS_DOMAIN_ID {node.context.get_domain_id()}, {dds}")
     try:
+        # which domain and DDS configuration: what an external node must match (README);
+        # inside the try: a Ctrl-C during rclpy's first log call (slow) is a clean stop
+        node.get_logger().info(f"ROS_DOMAIN_ID {node.context.get_domain_id()}, {dds}")
         return spin_node(node, getattr(node, "finished", None))
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
