@@ -13,7 +13,9 @@ a plateau per process:
 * over the second half, the least-squares line through the samples rises by less than
   ``SECOND_HALF_MB``: at 1 kHz that is under 1.2 bytes per step over 15 minutes, so a
   leak of one small object per step (≥ 24 bytes: 21 MB in 15 minutes) cannot pass, while
-  allocator noise (measured: see the commit that set these bounds) does.
+  allocator noise does (measured on 2 loaded cores, 30 simulated minutes: growth after
+  start-up <= 0.18 MB, second-half rise <= 0.09 MB per process; with the old deques,
+  rig_sim grew 63 MB after start-up and rose 31 MB in the second half of a 12-minute run).
 
 Marked ``soak``: not part of the default or the slow stage; ``--run-soak -m soak`` runs
 it (scripts/run_tests.sh with RIG_TEST_SOAK=1, which .ci/run sets under CI).
