@@ -173,61 +173,82 @@ DEFAULT_RECORD_TOPICS = (
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    """rigctl record (docs/recording.md); with --recover, rewrite a damaged file instead."""
+    if args.recover:
+        return _recover(args)
+    if not args.file:
+        print("rigctl record: FILE: missing (the MCAP file to write)", file=sys.stderr)
+        return 2
+    if args.output:
+        print("rigctl record: -o/--output: only with --recover", file=sys.stderr)
+        return 2
+    for flag, value in (("--checkpoint-interval", args.checkpoint_interval),):
+        if not 0.01 <= value <= 1.0:
+            print(f"rigctl record: {flag} = {value}: must be in [0.01, 1.0] s", file=sys.stderr)
+            return 2
     import rclpy
+    from rclpy.executors import ExternalShutdownException
 
-    from rig_studies.mcap_io import RosMcapWriter
+    from rig_studies.recorder import RecorderNode, RecorderOptions
+    from rig_studies.ros_support import default_to_localhost, spin_nodes
 
-    node = _node("rigctl_record")
-    topics = args.topics or list(DEFAULT_RECORD_TOPICS)
-    writer = RosMcapWriter(args.file)
-    stop = [False]
-    signal.signal(signal.SIGTERM, lambda *_: stop.__setitem__(0, True))
+    default_to_localhost()
+    rclpy.init()
+    options = RecorderOptions(
+        topics=args.topics or list(DEFAULT_RECORD_TOPICS),
+        duration_s=args.duration,
+        wait_s=args.wait,
+        checkpoint_interval_s=args.checkpoint_interval,
+        quiet=args.quiet,
+    )
+
+    def log(line: str) -> None:
+        stream = sys.stderr if line.startswith("rigctl record:") else sys.stdout
+        print(line, file=stream, flush=True)
+
     try:
-        pending = set(topics)
-        deadline = time.monotonic() + args.wait
-        end = None  # --duration counts from the first recorded message
-        give_up = time.monotonic() + args.wait + args.duration  # ...if one comes at all
-        while rclpy.ok() and not stop[0] and (end is None or time.monotonic() < end):
-            if end is None and args.duration:
-                if any(writer.counts.values()):
-                    end = time.monotonic() + args.duration
-                elif time.monotonic() > give_up:
-                    break
-            if pending:
-                known = dict(node.get_topic_names_and_types())
-                for topic in sorted(pending & set(known)):
-                    # Subscribed once published (a name may come from a subscriber alone):
-                    # the publishers' QoS and type hash go into the channel's metadata as
-                    # rosbag2 records them (ros2 bag play offers that QoS again).
-                    offers = node.get_publishers_info_by_topic(topic)
-                    if not offers:
-                        continue
-                    writer.offer(
-                        topic, [info.qos_profile for info in offers], str(offers[0].topic_type_hash)
-                    )
-                    node.create_subscription(
-                        _message_class(known[topic][0]),
-                        topic,
-                        lambda msg, topic=topic: writer.write(topic, msg),
-                        _qos(),
-                    )
-                    pending.discard(topic)
-                    print(f"recording {topic} [{known[topic][0]}]", flush=True)
-                if pending and time.monotonic() > deadline and not args.quiet:
-                    print(
-                        f"rigctl record: not (yet) published: {', '.join(sorted(pending))}",
-                        file=sys.stderr,
-                    )
-                    deadline = float("inf")
-            rclpy.spin_once(node, timeout_sec=0.02)
-    except KeyboardInterrupt:
+        node = RecorderNode(args.file, options, log=log, namespace=args.namespace)
+    except OSError as error:
+        rclpy.try_shutdown()
+        print(f"rigctl record: {args.file}: {error.strerror}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: setattr(node, "stop_requested", True))
+    try:
+        spin_nodes([node], node.context, node.finished)
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        writer.close()
-        _close(node)
-    for topic, count in sorted(writer.counts.items()):
+        line = node.close()
+        counts = dict(node.writer.counts)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    for topic, count in sorted(counts.items()):
         print(f"{topic}: {count} messages")
+    print(f"rigctl record: {line}", flush=True)
     print(f"wrote {args.file}")
+    return 0
+
+
+def _recover(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from rig_studies.mcap_io import recover_mcap
+
+    source = Path(args.recover)
+    if args.file or args.topics:
+        print("rigctl record --recover: takes no FILE or topics (use -o OUT)", file=sys.stderr)
+        return 2
+    if not source.is_file():
+        print(f"rigctl record --recover: {source}: no such file", file=sys.stderr)
+        return 2
+    target = Path(args.output) if args.output else source.with_suffix(".recovered.mcap")
+    try:
+        report = recover_mcap(source, target)
+    except (OSError, ValueError) as error:
+        print(f"rigctl record --recover: {error}", file=sys.stderr)
+        return 2
+    print(report.line(source, target))
+    print(f"rigctl record: {report.tally.summary_line()}")
     return 0
 
 
@@ -254,11 +275,39 @@ def register(subparsers) -> None:
         "record",
         help="record topics to an MCAP file (rosbag2 compatible, full message definitions)",
     )
-    record.add_argument("file")
+    record.description = (
+        "Record topics to MCAP, counting every dropped step (docs/recording.md). In "
+        "lock-step, start rig_sim with recorders:=1 and one more sensors_subscribers "
+        "(e.g. -p recorders:=1 -p sensors_subscribers:=3) and it never runs ahead of the "
+        "file. The file is complete on disk at every checkpoint: after a SIGKILL it opens "
+        "as it is; --recover rewrites a file some other writer left truncated."
+    )
+    record.add_argument("file", nargs="?", help="the MCAP file to write")
     record.add_argument("topics", nargs="*", help=f"default: {' '.join(DEFAULT_RECORD_TOPICS)}")
     record.add_argument("--duration", type=float, default=0.0, help="stop after [s] (0: Ctrl-C)")
     record.add_argument(
         "--wait", type=float, default=5.0, help="warn about missing topics after [s]"
+    )
+    record.add_argument(
+        "--namespace",
+        default="/rig",
+        help="the rig's namespace: recorder_progress goes there (default /rig)",
+    )
+    record.add_argument(
+        "--checkpoint-interval",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="write the file (chunk + summary + footer) at least every S s of wall time: "
+        "what a SIGKILL can lose (default 0.5)",
+    )
+    record.add_argument(
+        "--recover",
+        metavar="DAMAGED",
+        help="rewrite the intact part of a truncated MCAP file as a valid one, then exit",
+    )
+    record.add_argument(
+        "-o", "--output", help="with --recover: the file to write (default DAMAGED.recovered.mcap)"
     )
     record.add_argument("--quiet", action="store_true")
     record.set_defaults(func=cmd_record)
