@@ -68,6 +68,7 @@ class RecorderNode(Node):
         self.lock = threading.Lock()  # the lane's callbacks vs the executor's timers
         self.tally = RecordingTally()
         self.acknowledger = Acknowledger()
+        self.rig_handshake = "unknown"  # what rig_sim's parameters say (_check_rig)
         self.writer = RosMcapWriter(
             path,
             checkpoint_interval_s=options.checkpoint_interval_s,
@@ -83,6 +84,8 @@ class RecorderNode(Node):
         self.give_up_wall = time.monotonic() + options.wait_s + options.duration_s
         self.warn_wall = time.monotonic() + options.wait_s
         self._next_discovery = 0.0
+        self._rig_query = None
+        self._next_rig_check = 0.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.diagnostics_pub = self.create_publisher(
             ros.DiagnosticArray, "/diagnostics", ros.DIAGNOSTICS_QOS
@@ -199,6 +202,7 @@ class RecorderNode(Node):
                 RecorderProgress, PROGRESS_TOPIC, ros.LOOP_QOS
             )
         self._acknowledge(1)
+        self._check_rig()
         self.writer.maybe_checkpoint()
         if self.finished.done():
             return
@@ -211,8 +215,52 @@ class RecorderNode(Node):
             elif now - self.first_message_wall >= self.options.duration_s:
                 self.finished.set_result(0)
 
+    def _check_rig(self) -> None:
+        """(lock held) Once rig_sim is in the graph, ask its mode and ``recorders``: a
+        lock-step rig that does not wait for recorders can outrun this one, so say how to
+        start it (one warning line); the answer also goes to /diagnostics."""
+        if self._rig_query is not None or self.rig_handshake != "unknown":
+            return
+        from rcl_interfaces.srv import GetParameters
+
+        service = f"{self.get_namespace().rstrip('/')}/rig_sim/get_parameters"
+        now = time.monotonic()
+        if now < self._next_rig_check:
+            return
+        self._next_rig_check = now + 0.5
+        names = [name for name, _ in self.get_service_names_and_types()]
+        if service not in names:
+            return
+        client = self.create_client(GetParameters, service)
+        self._rig_query = client.call_async(
+            GetParameters.Request(names=["mode", "recorders", "sensors_subscribers"])
+        )
+        self._rig_query.add_done_callback(self._on_rig_parameters)
+
+    def _on_rig_parameters(self, future) -> None:
+        try:
+            mode, recorders, subscribers = future.result().values
+        except Exception:  # noqa: BLE001 - an old or foreign rig_sim: just not known
+            self.rig_handshake = "not known"
+            return
+        if mode.string_value != "lockstep":
+            self.rig_handshake = f"{mode.string_value or 'unknown mode'}: not needed"
+        elif recorders.type == 0 or recorders.integer_value < 1:
+            self.rig_handshake = "off"
+            self.log(
+                "rigctl record: rig_sim runs lock-step without waiting for recorders "
+                f"(recorders = {recorders.integer_value if recorders.type else 'not a parameter'},"
+                f" sensors_subscribers = {subscribers.integer_value}): a step this recorder "
+                "misses is lost (counted); start rig_sim with -p recorders:=1 and one more "
+                "sensors_subscribers (docs/recording.md)"
+            )
+        else:
+            self.rig_handshake = f"on (recorders = {recorders.integer_value})"
+
     def _metadata(self, complete: bool) -> dict[str, str]:
-        return self.tally.metadata(complete=complete, recorder=self.get_fully_qualified_name())
+        values = self.tally.metadata(complete=complete, recorder=self.get_fully_qualified_name())
+        values["rig_handshake"] = self.rig_handshake
+        return values
 
     def _publish_diagnostics(self) -> None:
         with self.lock:
@@ -222,6 +270,7 @@ class RecorderNode(Node):
             values["checkpoints"] = str(self.writer.checkpoints)
             values["acknowledged_step"] = str(self.acknowledged[1])
             values["waiting_for_topics"] = ",".join(sorted(self.pending))
+            values["rig_handshake"] = self.rig_handshake
         level, message = ros.OK, "recording, no step dropped"
         if drops:
             level, message = ros.WARN, f"dropped {drops} steps"

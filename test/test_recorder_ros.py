@@ -130,6 +130,51 @@ def _has_recorder_handshake() -> bool:
     return any(spec.name == "recorders" for spec in PARAMETERS)
 
 
+def test_recorder_paces_a_gated_rig_and_misses_no_step(tmp_path, ros_env, observer):
+    """rig_sim's side of the handshake played by this test: wait for the recorder's
+    recorder_progress publisher, then publish step k only once the recorder has
+    acknowledged k - 5 (recorder_max_lag_steps). With rig_sim's writer history of 10,
+    a recorder that acknowledged late or early would lose steps."""
+    from roller_rig_msgs.msg import RigSensors, RigState
+
+    from rig_studies.ros_support import LOOP_QOS
+
+    n_steps, lag, run_id = 2000, 5, 4242
+    node = observer.node
+    sensors = node.create_publisher(RigSensors, "/rig/sensors", LOOP_QOS)
+    state = node.create_publisher(RigState, "/rig/state", LOOP_QOS)
+    bag = tmp_path / "gated.mcap"
+    recorder = _start_recorder(bag, ros_env)
+    try:
+        observer.spin_until(
+            lambda: (
+                node.count_publishers("/rig/recorder_progress") >= 1
+                and sensors.get_subscription_count() >= 1
+                and state.get_subscription_count() >= 1
+            ),
+            "the recorder's recorder_progress publisher",
+        )
+        assert observer.progress == []  # nothing to acknowledge yet
+        for k in range(n_steps + 1):
+            observer.spin_until(
+                lambda k=k: observer.acknowledged() >= k - lag, f"the acknowledgement of {k - lag}"
+            )
+            sensors.publish(RigSensors(run_id=run_id, step_index=k))
+            state.publish(RigState(run_id=run_id, step_index=k))
+        observer.spin_until(lambda: observer.acknowledged() >= n_steps, "the last step written")
+        out, _err = _stop_recorder(recorder)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    tally, metadata, steps = _read_back(bag)
+    assert steps["/rig/sensors"] == steps["/rig/state"] == list(range(n_steps + 1))
+    assert tally.drops == 0 and metadata[METADATA_NAME]["run_ids"] == str(run_id)
+    assert {p.run_id for p in observer.progress} == {run_id}
+    assert {p.recorder for p in observer.progress} == {"/rig/rigctl_record"}
+    acked = [p.step_index for p in observer.progress]
+    assert acked == sorted(acked) and _summary_line(out).startswith("rigctl record: no step")
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(
     not _has_recorder_handshake(), reason="rig_sim has no 'recorders' parameter yet"
