@@ -130,6 +130,7 @@ def _has_recorder_handshake() -> bool:
     return any(spec.name == "recorders" for spec in PARAMETERS)
 
 
+@pytest.mark.slow
 def test_recorder_paces_a_gated_rig_and_misses_no_step(tmp_path, ros_env, observer):
     """rig_sim's side of the handshake played by this test: wait for the recorder's
     recorder_progress publisher, then publish step k only once the recorder has
