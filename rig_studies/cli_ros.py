@@ -199,6 +199,7 @@ def cmd_record(args: argparse.Namespace) -> int:
         duration_s=args.duration,
         wait_s=args.wait,
         checkpoint_interval_s=args.checkpoint_interval,
+        lockstep=args.lockstep,
         quiet=args.quiet,
     )
 
@@ -277,10 +278,11 @@ def register(subparsers) -> None:
     )
     record.description = (
         "Record topics to MCAP, counting every dropped step (docs/recording.md). In "
-        "lock-step, start rig_sim with recorders:=1 and one more sensors_subscribers "
-        "(e.g. -p recorders:=1 -p sensors_subscribers:=3) and it never runs ahead of the "
-        "file. The file is complete on disk at every checkpoint: after a SIGKILL it opens "
-        "as it is; --recover rewrites a file some other writer left truncated."
+        "lock-step, give --lockstep and start rig_sim with recorders:=1 and one more "
+        "sensors_subscribers (-p recorders:=1 -p sensors_subscribers:=3 "
+        "-p state_subscribers:=1) and it never runs ahead of the file. The file is complete "
+        "on disk at every checkpoint: after a SIGKILL it opens as it is; --recover rewrites "
+        "a file some other writer left truncated."
     )
     record.add_argument("file", nargs="?", help="the MCAP file to write")
     record.add_argument("topics", nargs="*", help=f"default: {' '.join(DEFAULT_RECORD_TOPICS)}")
@@ -292,6 +294,13 @@ def register(subparsers) -> None:
         "--namespace",
         default="/rig",
         help="the rig's namespace: recorder_progress goes there (default /rig)",
+    )
+    record.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="join the lock-step handshake: acknowledge steps on recorder_progress, so a "
+        "rig_sim started with -p recorders:=1 -p sensors_subscribers:=3 waits for this "
+        "recorder and no step is lost",
     )
     record.add_argument(
         "--checkpoint-interval",

@@ -10,8 +10,9 @@ rig_studies.mcap_io (the SIGKILL-safe MCAP writer):
 - counts every gap in the steps of each loop topic, per run, and reports the drops on
   /diagnostics (every ``diagnostics_period_s``), in the file's metadata and in one line
   at the end;
-- publishes ``recorder_progress`` (roller_rig_msgs/RecorderProgress, LOOP_QOS) so a
-  lock-step rig_sim started with ``recorders:=1`` never runs more than
+- with ``lockstep`` (``rigctl record --lockstep``), publishes ``recorder_progress``
+  (roller_rig_msgs/RecorderProgress, LOOP_QOS) so a lock-step rig_sim started with
+  ``recorders:=1`` never runs more than
   ``recorder_max_lag_steps`` ahead of the file. The publisher is created only once the
   recorder's own /rig/sensors (and /rig/state) subscriptions have matched rig_sim's
   publishers: rig_sim waits for it, so the recorder cannot miss step 0.
@@ -50,6 +51,7 @@ class RecorderOptions:
     checkpoint_interval_s: float = 0.5  # wall time between checkpoints (≤ what SIGKILL loses)
     acknowledge_every: int = 2  # publish progress when the step acknowledged advanced this much
     diagnostics_period_s: float = 1.0
+    lockstep: bool = False  # take part in the lock-step handshake (publish recorder_progress)
     quiet: bool = False
 
 
@@ -196,7 +198,7 @@ class RecorderNode(Node):
         if self.pending and now >= self._next_discovery:
             self._next_discovery = now + 0.2
             self._discover()
-        if self.progress_pub is None and self._ready_for_handshake():
+        if self.options.lockstep and self.progress_pub is None and self._ready_for_handshake():
             self._name = self.get_fully_qualified_name()
             self.progress_pub = self.create_publisher(
                 RecorderProgress, PROGRESS_TOPIC, ros.LOOP_QOS
@@ -243,19 +245,26 @@ class RecorderNode(Node):
         except Exception:  # noqa: BLE001 - an old or foreign rig_sim: just not known
             self.rig_handshake = "not known"
             return
+        waits_for = recorders.integer_value if recorders.type else 0
         if mode.string_value != "lockstep":
             self.rig_handshake = f"{mode.string_value or 'unknown mode'}: not needed"
-        elif recorders.type == 0 or recorders.integer_value < 1:
+        elif waits_for < 1:
             self.rig_handshake = "off"
             self.log(
                 "rigctl record: rig_sim runs lock-step without waiting for recorders "
-                f"(recorders = {recorders.integer_value if recorders.type else 'not a parameter'},"
-                f" sensors_subscribers = {subscribers.integer_value}): a step this recorder "
+                f"(recorders = {waits_for if recorders.type else 'not a parameter'}, "
+                f"sensors_subscribers = {subscribers.integer_value}): a step this recorder "
                 "misses is lost (counted); start rig_sim with -p recorders:=1 and one more "
-                "sensors_subscribers (docs/recording.md)"
+                "sensors_subscribers, and rigctl record --lockstep (docs/recording.md)"
+            )
+        elif not self.options.lockstep:
+            self.rig_handshake = f"rig waits for {waits_for}, this recorder not in it"
+            self.log(
+                f"rigctl record: rig_sim waits for {waits_for} lock-step recorder(s) and this "
+                "one is not one of them (no --lockstep): it may lose steps (counted)"
             )
         else:
-            self.rig_handshake = f"on (recorders = {recorders.integer_value})"
+            self.rig_handshake = f"on (recorders = {waits_for})"
 
     def _metadata(self, complete: bool) -> dict[str, str]:
         values = self.tally.metadata(complete=complete, recorder=self.get_fully_qualified_name())

@@ -62,6 +62,11 @@ class Observer:
         steps = [int(_value(s, "step_index")) for s in self.statuses if s.name == "rig_sim: loop"]
         return steps[-1] if steps else -1
 
+    def recorded_step(self) -> int:
+        """The newest /rig/sensors step the recorder reports on /diagnostics (every 1 s)."""
+        status = self.recorder_status()
+        return int(_value(status, "/rig/sensors last_step")) if status is not None else -1
+
     def recorder_status(self):
         mine = [s for s in self.statuses if s.name.startswith("rigctl record:")]
         return mine[-1] if mine else None
@@ -145,7 +150,7 @@ def test_recorder_paces_a_gated_rig_and_misses_no_step(tmp_path, ros_env, observ
     sensors = node.create_publisher(RigSensors, "/rig/sensors", LOOP_QOS)
     state = node.create_publisher(RigState, "/rig/state", LOOP_QOS)
     bag = tmp_path / "gated.mcap"
-    recorder = _start_recorder(bag, ros_env)
+    recorder = _start_recorder(bag, ros_env, "--lockstep")
     try:
         observer.spin_until(
             lambda: (
@@ -182,7 +187,7 @@ def test_recorder_paces_a_gated_rig_and_misses_no_step(tmp_path, ros_env, observ
 )
 def test_lockstep_recorder_in_the_handshake_keeps_every_step(tmp_path, ros_env, observer):
     n_steps = 1500
-    bag = tmp_path / "lockstep.mcap"
+    bag = tmp_path / "lockstep.mcap"  # recorder started below with --lockstep
     loop = LoopProcesses(
         tmp_path,
         ros_env,
@@ -196,7 +201,7 @@ def test_lockstep_recorder_in_the_handshake_keeps_every_step(tmp_path, ros_env, 
             }
         },
     )
-    recorder = _start_recorder(bag, ros_env)
+    recorder = _start_recorder(bag, ros_env, "--lockstep")
     try:
         loop.start()
         observer.spin_until(lambda: observer.acknowledged() >= 300, "the recording to run")
@@ -240,7 +245,7 @@ def test_realtime_drops_are_counted_exactly(tmp_path, ros_env, observer):
     recorder = _start_recorder(bag, ros_env)
     try:
         loop.start("rig_sim")  # real time steps with or without its peers
-        observer.spin_until(lambda: observer.acknowledged() >= 500, "the recording to run")
+        observer.spin_until(lambda: observer.recorded_step() >= 500, "the recording to run")
         recorder.send_signal(signal.SIGSTOP)  # starved: the rig's writer history moves on
         try:
             stopped_at = observer.rig_step()
@@ -252,7 +257,7 @@ def test_realtime_drops_are_counted_exactly(tmp_path, ros_env, observer):
             recorder.send_signal(signal.SIGCONT)
         resumed_at = observer.rig_step()
         observer.spin_until(
-            lambda: observer.acknowledged() > resumed_at + 500, "the recorder to catch up"
+            lambda: observer.recorded_step() > resumed_at + 500, "the recorder to catch up"
         )
         observer.spin_until(
             lambda: (s := observer.recorder_status()) is not None and int(_value(s, "drops")) > 0,
@@ -264,6 +269,7 @@ def test_realtime_drops_are_counted_exactly(tmp_path, ros_env, observer):
         if recorder.poll() is None:
             recorder.kill()
         loop.stop()
+    assert observer.progress == []  # no --lockstep: not in the handshake, no acknowledgements
     tally, metadata, steps = _read_back(bag)
     line = _summary_line(out)
     dropped_in_file = tally.drops
@@ -289,8 +295,8 @@ def test_sigkill_leaves_a_file_that_opens_and_recovers(tmp_path, ros_env, observ
     recorder = _start_recorder(bag, ros_env)
     try:
         loop.start("rig_sim")
-        observer.spin_until(lambda: observer.acknowledged() >= 3000, "3000 steps recorded")
-        acknowledged = observer.acknowledged()
+        observer.spin_until(lambda: observer.recorded_step() >= 3000, "3000 steps recorded")
+        acknowledged = observer.recorded_step()
         killed_ns = time.time_ns()
         recorder.send_signal(signal.SIGKILL)
         recorder.wait(timeout=30)
@@ -321,6 +327,6 @@ def test_sigkill_leaves_a_file_that_opens_and_recovers(tmp_path, ros_env, observ
     assert fixed_tally.drops == tally.drops
     print(
         f"SIGKILL: file {size} bytes opens as it is; {len(kept)} sensors steps "
-        f"({kept[0]}..{kept[-1]}), acknowledged {acknowledged} before the kill, last message "
-        f"{lost_s:.3f} s before it; {done.stdout.splitlines()[0]}"
+        f"({kept[0]}..{kept[-1]}), {acknowledged} reported (/diagnostics) before the kill, "
+        f"last message {lost_s:.3f} s before it; {done.stdout.splitlines()[0]}"
     )
