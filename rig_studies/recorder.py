@@ -64,7 +64,10 @@ class RecorderNode(Node):
     """Records ``options.topics`` into ``path`` (module docstring)."""
 
     def __init__(self, path, options: RecorderOptions, log=print, **node_options) -> None:
-        super().__init__("rigctl_record", **node_options)
+        import os
+
+        # one name per process: rig_sim tracks each lock-step recorder by its name
+        super().__init__(f"rigctl_record_{os.getpid()}", **node_options)
         self.options = options
         self.log = log
         self.lock = threading.Lock()  # the lane's callbacks vs the executor's timers

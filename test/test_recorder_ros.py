@@ -176,7 +176,7 @@ def test_recorder_paces_a_gated_rig_and_misses_no_step(tmp_path, ros_env, observ
     assert steps["/rig/sensors"] == steps["/rig/state"] == list(range(n_steps + 1))
     assert tally.drops == 0 and metadata[METADATA_NAME]["run_ids"] == str(run_id)
     assert {p.run_id for p in observer.progress} == {run_id}
-    assert {p.recorder for p in observer.progress} == {"/rig/rigctl_record"}
+    assert {p.recorder for p in observer.progress} == {f"/rig/rigctl_record_{recorder.pid}"}
     acked = [p.step_index for p in observer.progress]
     assert acked == sorted(acked) and _summary_line(out).startswith("rigctl record: no step")
 
