@@ -229,3 +229,29 @@ def test_rigctl_record_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
         err = capsys.readouterr().err
         assert words in err and len(err.strip().splitlines()) == 1, (args, err)
     assert not (tmp_path / "junk.recovered.mcap").exists()
+
+
+def test_recover_a_checkpoint_torn_by_the_kill(tmp_path):
+    """A kill inside the checkpoint's own write (a short pwrite): the new chunk is half
+    on disk over the old provisional tail. --recover keeps everything up to the previous
+    checkpoint."""
+    path = tmp_path / "run.mcap"
+    writer = RosMcapWriter(path, checkpoint_interval_s=3600)
+    for k in range(300):
+        writer.write("/rig/sensors", _sensors(k), log_time_ns=1_000 + k)
+    writer.checkpoint()
+    before = path.read_bytes()
+    data_end = writer._stream.committed  # where the next checkpoint writes
+    for k in range(300, 600):
+        writer.write("/rig/sensors", _sensors(k), log_time_ns=1_000 + k)
+    writer.checkpoint()
+    after = path.read_bytes()
+    torn = tmp_path / "torn.mcap"
+    cut = data_end + 64  # the write stopped inside the new chunk's record
+    assert after[data_end] == 0x06  # (it is a chunk record, opcode 6)
+    torn.write_bytes(after[:cut] + before[cut:])
+    report = recover_mcap(torn, tmp_path / "fixed.mcap")
+    steps, metadata = _read(tmp_path / "fixed.mcap")
+    assert steps == list(range(300)) and report.messages == 300
+    assert report.intact_bytes == data_end
+    assert metadata[METADATA_NAME]["/rig/sensors.last_step"] == "299"
