@@ -255,3 +255,4 @@ def test_recover_a_checkpoint_torn_by_the_kill(tmp_path):
     assert steps == list(range(300)) and report.messages == 300
     assert report.intact_bytes == data_end
     assert metadata[METADATA_NAME]["/rig/sensors.last_step"] == "299"
+    writer.close()
