@@ -65,7 +65,8 @@ class Observer:
     def recorded_step(self) -> int:
         """The newest /rig/sensors step the recorder reports on /diagnostics (every 1 s)."""
         status = self.recorder_status()
-        return int(_value(status, "/rig/sensors last_step")) if status is not None else -1
+        values = {} if status is None else {kv.key: kv.value for kv in status.values}
+        return int(values.get("/rig/sensors last_step", -1))  # absent before the first reading
 
     def recorder_status(self):
         mine = [s for s in self.statuses if s.name.startswith("rigctl record:")]
