@@ -1,14 +1,19 @@
 """rig_bringup: start the whole hardware loop, with the launch file's arguments.
 
     rig_bringup [--params-file FILE] [--mode lockstep|realtime] [--namespace /rig]
-                [--vehicle NAME] [--speed-kmh V] [--max-steps N] [--processes]
+                [--vehicle NAME] [--speed-kmh V] [--max-steps N] [--excitation E]
+                [--no-rig-sim] [--no-damper-ctrl] [--no-current-driver]
+                [--sensors-subscribers N] [--processes] [--on-child-exit stop|restart]
 
 By default the three nodes run in this one process on one executor (what the main
 job uses); ``--processes`` starts them as three child processes, as
-launch/rig.launch.py does, supervises them and stops them all cleanly on Ctrl-C or
-when rig_sim ends. The choices mirror the launch file: same parameter file
-(config/rig.yaml), same overrides (mode to rig_sim and current_driver, vehicle to
-rig_sim), use_sim_time on damper_ctrl and current_driver.
+launch/rig.launch.py does, supervises them (rig_studies/supervision.py: a dead child is
+reported once, then the loop stops or the child is restarted with back-off) and stops
+them all cleanly on Ctrl-C or when rig_sim ends. The choices mirror the launch file:
+same parameter file (config/rig.yaml), same overrides (mode to rig_sim and
+current_driver, vehicle and excitation to rig_sim), use_sim_time on damper_ctrl and
+current_driver, the same ``--no-<node>`` switches (``start_<node>:=false``) that leave
+a node out for a hardware-in-the-loop substitute (docs/hil.md).
 """
 
 from __future__ import annotations
@@ -26,6 +31,21 @@ from rig_sim.parameter_spec import DEFAULT_NAMESPACE, node_section
 from rig_sim.resources import config_dir
 
 NODES = ("rig_sim", "damper_ctrl", "current_driver")
+# The nodes that read /rig/sensors: rig_sim's lock-step start waits for this many readers.
+SENSOR_READERS = ("damper_ctrl", "current_driver")
+# What an interactive start (rig_bringup, the launch file) excites the rollers with, so the
+# first look at /rig/sensors shows moving signals (config/excitation/startup_sinusoid.yaml);
+# the nodes' own default, and so direct mode and every study, stays "none".
+STARTUP_EXCITATION = "startup_sinusoid"
+
+
+def sensors_subscribers(started: tuple[str, ...], substitute_readers: int | None = None) -> int:
+    """How many /rig/sensors readers rig_sim waits for in lock-step: the started readers
+    plus the substitutes expected in the place of those left out (``substitute_readers``,
+    default one per left-out reader, as the node it replaces)."""
+    left_out = [node for node in SENSOR_READERS if node not in started]
+    expected = len(left_out) if substitute_readers is None else substitute_readers
+    return sum(node in started for node in SENSOR_READERS) + expected
 
 
 def node_parameters(
@@ -72,10 +92,12 @@ def run_in_process(
     extra_nodes: tuple = (),
     drained=None,
     drain_timeout_s: float = 10.0,
+    started: tuple[str, ...] = NODES,
 ) -> int:
-    """Spin the three nodes (and ``extra_nodes``, e.g. a recorder) on one executor (and one
-    subscription lane, ros_support.spin_nodes) until rig_sim finishes, then until
-    ``drained()`` is true (at most ``drain_timeout_s``); returns rig_sim's exit code."""
+    """Spin the ``started`` nodes (and ``extra_nodes``, e.g. a recorder) on one executor (and
+    one subscription lane, ros_support.spin_nodes) until rig_sim finishes, then until
+    ``drained()`` is true (at most ``drain_timeout_s``); returns rig_sim's exit code. Without
+    rig_sim (a substitute rig) they spin until Ctrl-C."""
     from rclpy.parameter import Parameter
 
     from damper_ctrl.controller_node import DamperCtrlNode
@@ -87,7 +109,7 @@ def run_in_process(
     pinned = {
         node: parse_cpu_list(CPU_AFFINITY.validate(v["cpu_affinity"]))
         for node, v in values.items()
-        if v.get("cpu_affinity") not in (None, "")
+        if node in started and v.get("cpu_affinity") not in (None, "")
     }
     if len(set(pinned.values())) > 1:
         raise ValueError(
@@ -100,17 +122,22 @@ def run_in_process(
         return [Parameter(name, value=value) for name, value in values[node].items()]
 
     options = {"namespace": namespace, "context": context}
+    classes = {
+        "current_driver": CurrentDriverNode,
+        "damper_ctrl": DamperCtrlNode,
+        "rig_sim": RigSimNode,
+    }
     nodes = [
-        CurrentDriverNode(parameter_overrides=overrides("current_driver"), **options),
-        DamperCtrlNode(parameter_overrides=overrides("damper_ctrl"), **options),
-        RigSimNode(parameter_overrides=overrides("rig_sim"), **options),
+        classes[name](parameter_overrides=overrides(name), **options)
+        for name in ("current_driver", "damper_ctrl", "rig_sim")
+        if name in started
     ]
-    rig = nodes[-1]
+    rig = nodes[-1] if "rig_sim" in started else None
     try:
         return ros.spin_nodes(
             [*nodes, *extra_nodes],
-            rig.context,
-            rig.finished,
+            nodes[0].context,
+            rig.finished if rig else None,
             drained=drained,
             drain_timeout_s=drain_timeout_s,
         )
@@ -130,40 +157,58 @@ def write_parameter_file(values: dict[str, dict[str, Any]], path: Path) -> Path:
     return path
 
 
-def run_processes(values: dict[str, dict[str, Any]], namespace: str, workdir: Path) -> int:
-    """Start the three executables (where ros2 run finds them), supervise, stop cleanly."""
+def run_processes(
+    values: dict[str, dict[str, Any]],
+    namespace: str,
+    workdir: Path,
+    started: tuple[str, ...] = NODES,
+    on_child_exit: str = "stop",
+    max_restarts: int = 5,
+) -> int:
+    """Start the ``started`` executables (where ros2 run finds them), supervise them
+    (rig_studies/supervision.py), stop them cleanly; the exit status is non-zero once a
+    child failed."""
     from ament_index_python.packages import get_package_prefix
+
+    from rig_studies.supervision import Supervisor
 
     lib = Path(get_package_prefix("roller_rig")) / "lib" / "roller_rig"
     params = write_parameter_file(values, workdir / "rig_bringup_parameters.yaml")
     args = ["--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(params)]
-    children = {node: subprocess.Popen([str(lib / node), *args]) for node in NODES}
 
-    def stop_all(*_):
-        for child in children.values():
-            if child.poll() is None:
-                child.send_signal(signal.SIGINT)
+    def start(node: str) -> subprocess.Popen:
+        # own process group: a terminal's Ctrl-C reaches rig_bringup alone, which then stops
+        # the children in order (a child ending on its own is then always a failure)
+        return subprocess.Popen([str(lib / node), *args], process_group=0)
 
-    previous = signal.signal(signal.SIGTERM, stop_all)
+    def report(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
+    supervisor = Supervisor(
+        start,
+        tuple(node for node in NODES if node in started),
+        on_child_exit=on_child_exit,
+        max_restarts=max_restarts,
+        report=report,
+    )
+
+    def on_sigterm(*_):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    code = None
     try:
-        while children["rig_sim"].poll() is None:
-            for node, child in children.items():
-                if node != "rig_sim" and child.poll() is not None:
-                    print(f"rig_bringup: {node} exited with {child.returncode}", file=sys.stderr)
-            time.sleep(0.1)
+        while code is None:
+            code = supervisor.poll()
+            if code is None:
+                time.sleep(0.1)
     except KeyboardInterrupt:
-        pass
+        code = supervisor.interrupted()
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
-        stop_all()
-        for child in children.values():
-            try:
-                child.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                child.kill()
+        supervisor.stop_all()
         signal.signal(signal.SIGTERM, previous)
-    code = children["rig_sim"].returncode
-    return 0 if code in (0, -signal.SIGINT) else code
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -181,12 +226,51 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speed-kmh", type=float, help="roller speed [km/h]")
     parser.add_argument("--max-steps", type=int, help="stop after N steps (default: run on)")
     parser.add_argument(
-        "--processes", action="store_true", help="three child processes instead of one process"
+        "--excitation",
+        default=STARTUP_EXCITATION,
+        help=f"roller excitation for rig_sim (default {STARTUP_EXCITATION}, a small "
+        "sinusoid so the signals move; 'none' for a still rig; config/excitation/ name, "
+        "YAML file or inline mapping)",
+    )
+    for node in NODES:
+        parser.add_argument(
+            f"--no-{node.replace('_', '-')}",
+            dest=f"start_{node}",
+            action="store_false",
+            help=f"leave {node} out: a substitute takes its place (docs/hil.md)",
+        )
+    parser.add_argument(
+        "--sensors-subscribers",
+        type=int,
+        help="lock-step: /rig/sensors readers rig_sim waits for (default: the started "
+        "readers plus one substitute per left-out reader; e.g. 1 for a substitute driver "
+        "that measures its strokes itself)",
+    )
+    parser.add_argument(
+        "--processes", action="store_true", help="child processes instead of one process"
+    )
+    parser.add_argument(
+        "--on-child-exit",
+        choices=("stop", "restart"),
+        default="stop",
+        help="--processes: when a child dies, stop the loop (default) or restart it with "
+        "back-off (1 s, doubling, at most 30 s)",
+    )
+    parser.add_argument(
+        "--max-restarts", type=int, default=5, help="restarts per child before stopping"
     )
     args = parser.parse_args(argv)
+    started = tuple(node for node in NODES if getattr(args, f"start_{node}"))
+    if not started:
+        print("rig_bringup: every node left out (--no-...): nothing to start", file=sys.stderr)
+        return 2
     from rig_sim.config_errors import CONFIG_ERRORS, report
 
-    extra: dict[str, dict[str, Any]] = {"rig_sim": {}}
+    extra: dict[str, dict[str, Any]] = {"rig_sim": {"excitation": args.excitation}}
+    if args.sensors_subscribers is not None:
+        extra["rig_sim"]["sensors_subscribers"] = args.sensors_subscribers
+    elif started != NODES:
+        extra["rig_sim"]["sensors_subscribers"] = sensors_subscribers(started)
     if args.speed_kmh is not None:
         extra["rig_sim"]["speed_kmh"] = args.speed_kmh
     if args.max_steps is not None:
@@ -195,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         from_file = {node: node_section(args.params_file, node) for node in NODES}
         check_parameters(from_file, args.params_file)
         values = node_parameters(args.params_file, args.mode, args.vehicle, extra)
-        check_parameters(values)  # with --mode, --vehicle, --speed-kmh, --max-steps
+        check_parameters(values)  # with --mode, --vehicle, --excitation, --speed-kmh, ...
     except CONFIG_ERRORS as error:
         return report("rig_bringup", error)
 
@@ -206,14 +290,21 @@ def main(argv: list[str] | None = None) -> int:
         import tempfile
 
         with tempfile.TemporaryDirectory(prefix="rig_bringup_") as workdir:
-            return run_processes(values, args.namespace, Path(workdir))
+            return run_processes(
+                values,
+                args.namespace,
+                Path(workdir),
+                started,
+                on_child_exit=args.on_child_exit,
+                max_restarts=args.max_restarts,
+            )
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init()
     try:
-        return run_in_process(values, args.namespace)
+        return run_in_process(values, args.namespace, started=started)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     except CONFIG_ERRORS as error:  # e.g. --speed-kmh out of range, a bad --vehicle file
