@@ -1,0 +1,17 @@
+# What rig_bringup and launch/rig.launch.py excite the rollers with unless told otherwise
+# (--excitation / excitation:=): small enough to leave the vehicle's behaviour alone,
+# large enough that the first look at /rig/sensors shows every signal moving (with
+# "none" every signal is exactly 0.0, which reads as broken). Studies and direct mode
+# keep the nodes' own default, none; `--excitation none` gives a still rig.
+type: sinusoidal
+# assumed: 1 mm, a third of sinusoidal_3mm_20m and well inside the flangeway clearance
+# (~±7 mm), so no flange contact; at 200 km/h it gives bogie-frame accelerations of
+# ~0.3 m/s^2, clearly non-zero yet far below the EN 14363 hunting limit
+lateral_amplitude_m: 0.001
+# assumed: 20 m, as sinusoidal_3mm_20m: 2.8 Hz at 200 km/h, between the carbody's lateral
+# modes (~1 Hz) and the bogies' (several Hz), so it excites neither at resonance
+wavelength_m: 20.0
+cross_level_amplitude_rad: 0.0
+phase_rad: 0.0
+start_distance_m: 0.0
+taper_length_m: 20.0  # ramp-in over the first 20 m: no step at start
