@@ -25,6 +25,7 @@
     state_subscribers: 0               # lockstep: wait for this many /rig/state subscribers
     diagnostics_period_s: 1.0          # /diagnostics period [s, wall clock]
     cpu_affinity: ""                   # CPUs of the process, taskset syntax ("0", "1-2"); "": any
+    contract_version: 1                # read-only: the HIL contract version (docs/hil.md)
 
 /**/damper_ctrl:
   ros__parameters:

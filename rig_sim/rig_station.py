@@ -392,6 +392,14 @@ PARAMETERS = (
         maximum=60.0,
     ),
     CPU_AFFINITY,
+    _spec(
+        "contract_version",
+        1,  # rig_sim/contract.py: CONTRACT_VERSION (test_hil_contract.py ties the two)
+        "version of the HIL contract (docs/hil.md) this rig_sim speaks; read-only, a "
+        "substitute reads it and refuses a version it does not know",
+        minimum=1,
+        maximum=1,
+    ),
 )
 
 

@@ -1,5 +1,6 @@
 """rigctl topics / echo / hz / record: topic inspection without the ros2 command line,
 built on rclpy's graph API (DESIGN.md §8). Each joins the graph as a short-lived node.
+rigctl hil-check: a substitute node against the contract of docs/hil.md.
 """
 
 from __future__ import annotations
@@ -231,7 +232,97 @@ def cmd_record(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_hil_check(args: argparse.Namespace) -> int:
+    """Start the project's part of the loop around the user's node, judge it, write the
+    report (rig_studies/hil_check_ros.py, verdicts in rig_studies/hil_check.py)."""
+    import tempfile
+    from pathlib import Path
+
+    from rig_studies import hil_check
+    from rig_studies.ros_support import default_to_localhost
+
+    user_cmd = list(args.user_cmd)
+    if user_cmd[:1] == ["--"]:
+        user_cmd = user_cmd[1:]
+    if args.steps < 1:
+        print(f"rigctl hil-check: --steps = {args.steps}: must be at least 1", file=sys.stderr)
+        return 2
+    default_to_localhost()
+    from rig_studies import hil_check_ros
+
+    report = args.report or f"hil_check_{args.replace}_{args.mode}.md"
+    with tempfile.TemporaryDirectory(prefix="hil_check_") as workdir:
+        settings = hil_check_ros.Settings(
+            replace=args.replace,
+            mode=args.mode,
+            steps=args.steps,
+            user_cmd=user_cmd,
+            params_file=args.params_file or "",
+            namespace=args.namespace,
+            control_period_s=args.control_period_s,
+            lockstep_timeout_s=args.lockstep_timeout_s,
+            startup_timeout_s=args.startup_timeout_s,
+            failsafe_wait_s=args.failsafe_wait_s,
+            max_late_fraction=args.max_late_fraction,
+            workdir=Path(workdir),
+        )
+        findings, facts = hil_check_ros.run(settings)
+    title = f"hil-check: {args.replace} replaced, {args.mode}"
+    Path(report).write_text(hil_check.markdown_report(title, facts, findings))
+    mark = {True: "PASS", False: "FAIL", None: "skip"}
+    for finding in findings:
+        print(f"{mark[finding.passed]:4}  {finding.check}: {finding.detail}")
+    code = hil_check.verdict(findings)
+    print(f"{'FAIL' if code else 'PASS'}: report in {report}")
+    return code
+
+
 def register(subparsers) -> None:
+    hil = subparsers.add_parser(
+        "hil-check",
+        help="check a substitute node against the HIL contract (docs/hil.md)",
+        description="Start the remaining project nodes, run the loop with the user's node "
+        "in place of --replace, report handshake, latency, values, QoS and fail-safes; "
+        "exit 1 on a violation. With -- USER_CMD the user's node is started (and stopped "
+        "for the fail-safe tests); without, the check waits for it.",
+    )
+    hil.add_argument(
+        "--replace", required=True, choices=("damper_ctrl", "current_driver", "rig_sim")
+    )
+    hil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    hil.add_argument("--steps", type=int, default=2000, help="answered steps to judge")
+    hil.add_argument(
+        "--params-file", help="parameters of the project nodes (default config/rig.yaml)"
+    )
+    hil.add_argument("--namespace", default="/rig")
+    hil.add_argument(
+        "--control-period-s", type=float, help="control period of the project nodes [s]"
+    )
+    hil.add_argument(
+        "--lockstep-timeout-s", type=float, default=5.0, help="rig_sim's wait for an answer [s]"
+    )
+    hil.add_argument(
+        "--startup-timeout-s",
+        type=float,
+        default=60.0,
+        help="rig_sim's wait for the first answer once the loop is up [s]",
+    )
+    hil.add_argument(
+        "--failsafe-wait-s",
+        type=float,
+        default=15.0,
+        help="how long a fail-safe may take to show after a node stops [s, wall]",
+    )
+    hil.add_argument(
+        "--max-late-fraction",
+        type=float,
+        default=0.5,
+        help="real time: answers later than one control period allowed (fraction)",
+    )
+    hil.add_argument("--report", help="markdown report (default hil_check_<replace>_<mode>.md)")
+    hil.add_argument("user_cmd", nargs=argparse.REMAINDER, help="-- USER_CMD ...: the user's node")
+    hil.set_defaults(func=cmd_hil_check)
+
     topics = subparsers.add_parser("topics", help="list topics and their types")
     topics.add_argument("--wait", type=float, default=2.0, help="discovery time [s]")
     topics.add_argument("--types", action="store_true", help="(types are always shown)")
