@@ -321,7 +321,7 @@ def run(s: Settings) -> tuple[list[hc.Finding], list[tuple[str, str]]]:
         newest, last_progress = -1, time.monotonic()
         stall_s = (s.lockstep_timeout_s if lockstep else 2.0) + 3.0
         stalled = False
-        while answered() < s.steps:
+        while max(answered(), newest + 1) < s.steps:  # readings count too: a silent peer
             rclpy.spin_once(monitor.node, timeout_sec=0.02)
             now = time.monotonic()
             if monitor.readings and monitor.readings[-1].step > newest:  # re-sends are not
