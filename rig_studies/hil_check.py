@@ -178,6 +178,7 @@ def check_handshake(
     # arrived before them (the monitor's own view; its queues are deep enough to keep all)
     ours = [a for a in answers if a.run_id == run_id]
     by_time = sorted(first.values(), key=lambda r: r.t_s)
+    steps_seen = sorted(first)
     answered: dict[int, Answer] = {}
     unknown: list[Answer] = []
     behind: list[tuple[int, int]] = []  # (answered step, newest reading step) first answers
@@ -190,7 +191,8 @@ def check_handshake(
             newest = max(newest, by_time[i].step)
             i += 1
         if answer.step not in first:
-            unknown.append(answer)
+            if answer.step > steps_seen[0]:  # older ones answer readings before the window
+                unknown.append(answer)
             continue
         if answer.step in answered:
             duplicates += 1
@@ -394,14 +396,18 @@ def check_readings(
         for f in forces:
             force_at.setdefault(f.step, f.t_s)
         first = first_arrivals(readings)
-        early = [k for k in steps[1:] if k - 1 in force_at and first[k].t_s < force_at[k - 1]]
-        if early:
+        # Arrival order at the monitor is not causal (each publisher's delay is its own), so
+        # one early reading proves nothing; a rig that does not wait shows it on most steps.
+        paired = [k for k in steps[1:] if k - 1 in force_at]
+        early = [k for k in paired if first[k].t_s < force_at[k - 1]]
+        if paired and len(early) > 0.5 * len(paired):
             findings.append(
                 Finding(
                     "step sequence",
                     False,
-                    f"rig published step {early[0]} "
-                    f"before the force answering step {early[0] - 1} arrived",
+                    f"rig published step {early[0]} before the force answering step "
+                    f"{early[0] - 1} arrived, and so on for {len(early)} of {len(paired)} "
+                    "steps: it does not wait for the forces",
                 )
             )
         else:
@@ -409,8 +415,8 @@ def check_readings(
                 Finding(
                     "step sequence",
                     True,
-                    f"steps {steps[0]}..{steps[-1]} in "
-                    "order, each after the force of the step before",
+                    f"steps {steps[0]}..{steps[-1]} in order; {len(early)} of {len(paired)} "
+                    "readings reached the monitor before the previous force (delivery order)",
                 )
             )
     else:

@@ -74,6 +74,7 @@ class Monitor:
         self.forces: list[hc.Answer] = []
         self.diagnostics: list[tuple[float, str, str, int, str, dict[str, str]]] = []
         self.qos_events: list[str] = []
+        self.subscriptions: dict[str, object] = {}
         node = self.node
         for msg_type, topic, store in (
             (RigSensors, "sensors", self._reading),
@@ -87,7 +88,9 @@ class Monitor:
                     f"{event.total_count} so far)"
                 )
             )
-            node.create_subscription(msg_type, topic, store, MONITOR_QOS, event_callbacks=callbacks)
+            self.subscriptions[topic] = node.create_subscription(
+                msg_type, topic, store, MONITOR_QOS, event_callbacks=callbacks
+            )
         node.create_subscription(DiagnosticArray, "/diagnostics", self._diagnostics, MONITOR_QOS)
 
     def _reading(self, m: RigSensors) -> None:
@@ -134,6 +137,17 @@ class Monitor:
         for s in m.status:
             values = {kv.key: kv.value for kv in s.values}
             self.diagnostics.append((now, s.hardware_id, s.name, s.level[0], s.message, values))
+
+    def matched(self) -> bool:
+        """Each loop topic has a publisher matched on this monitor's side (a loop can run
+        hundreds of steps before a late match: what came before is not judged)."""
+        return all(sub.get_publisher_count() >= 1 for sub in self.subscriptions.values())
+
+    def since(self, t_s: float) -> None:
+        """Forget what arrived before ``t_s``."""
+        self.readings = [r for r in self.readings if r.t_s >= t_s]
+        self.commands = [c for c in self.commands if c.t_s >= t_s]
+        self.forces = [f for f in self.forces if f.t_s >= t_s]
 
     def spin_until(self, predicate, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -309,26 +323,39 @@ def run(s: Settings) -> tuple[list[hc.Finding], list[tuple[str, str]]]:
             return [hc.Finding("start-up", False, f"project nodes did not start: {why}")], facts
         if s.user_cmd:
             procs.start("user", s.user_cmd)
-        judged = monitor.commands if s.replace == "damper_ctrl" else monitor.forces
+
+        def judged() -> list[hc.Answer]:
+            return monitor.commands if s.replace == "damper_ctrl" else monitor.forces
 
         def answered() -> int:
             run_id = monitor.readings[-1].run_id if monitor.readings else None
-            return len({a.step for a in judged if a.run_id == run_id})
+            return len({a.step for a in judged() if a.run_id == run_id})
 
-        # Phase 1: the loop. Progress is a new reading; a stall is none for the lock-step
-        # timeout and a margin (rig_sim then ends with its ERROR), the first reading may take
-        # the start-up time (the user's node loads).
+        def read() -> int:
+            return len({r.step for r in monitor.readings})
+
+        # Phase 1: the loop, judged from the moment every loop topic's publisher has matched
+        # the monitor (a fast lock-step loop can run hundreds of steps before). Progress is a
+        # new step; a stall is none for the lock-step timeout and a margin (rig_sim then ends
+        # with its ERROR); the first step may take the start-up time (the user's node loads).
         newest, last_progress = -1, time.monotonic()
         stall_s = (s.lockstep_timeout_s if lockstep else 2.0) + 3.0
         stalled = False
-        while max(answered(), newest + 1) < s.steps:  # readings count too: a silent peer
-            rclpy.spin_once(monitor.node, timeout_sec=0.02)
+        matched_at = None
+        while matched_at is None or max(answered(), read()) < s.steps:  # readings count too:
+            rclpy.spin_once(monitor.node, timeout_sec=0.02)  # a silent peer ends it as well
             now = time.monotonic()
+            if matched_at is None and monitor.matched():
+                matched_at = now
+                monitor.since(now)
             if monitor.readings and monitor.readings[-1].step > newest:  # re-sends are not
                 newest, last_progress = monitor.readings[-1].step, now
             limit = stall_s if newest > 0 else s.startup_timeout_s + 3.0
-            if now - last_progress > limit or (
-                s.replace != "rig_sim" and not procs.running("rig_sim")
+            unmatched = matched_at is None and now - started_at > GRAPH_CEILING_S
+            if (
+                now - last_progress > limit
+                or unmatched
+                or (s.replace != "rig_sim" and not procs.running("rig_sim"))
             ):
                 stalled = True
                 break
@@ -342,6 +369,13 @@ def run(s: Settings) -> tuple[list[hc.Finding], list[tuple[str, str]]]:
                 )
                 stalled = True
                 break
+        if matched_at is None:
+            missing = [
+                t for t, sub in monitor.subscriptions.items() if not sub.get_publisher_count()
+            ]
+            findings.append(
+                hc.Finding("start-up", False, f"no publisher on {', '.join(missing)} matched")
+            )
         monitor.spin_for(0.3)  # answers in flight
         loop_s = time.monotonic() - started_at
         facts.append(("loop", f"{answered()} steps answered in {loop_s:.1f} s (incl. start-up)"))
@@ -356,7 +390,7 @@ def run(s: Settings) -> tuple[list[hc.Finding], list[tuple[str, str]]]:
                     + (f"; rig_sim exited with {rig_code}" if rig_code is not None else ""),
                 )
             )
-        findings += judge_loop(s, monitor, limits, lockstep, stalled, period)
+        findings += judge_loop(s, monitor, limits, lockstep, stalled, period)  # since the match
         findings.append(hc.check_qos(monitor.endpoints(ours), monitor.qos_events))
 
         # Phase 2: the fail-safes (only with the user's node under our control).

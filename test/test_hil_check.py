@@ -81,6 +81,9 @@ def test_run_id_zero_and_unknown_steps_are_violations():
     zero = [_answer(a.step, a.t_s, run_id=0) for a in answers]
     findings, _ = hc.check_handshake(readings, zero, who="driver", lockstep=True)
     assert "run_id 0" in _by_check(findings)["run_id"].detail
+    before_window = [_answer(-3 + k, 0.0) for k in range(3)] + answers  # answers older readings
+    findings, _ = hc.check_handshake(readings, before_window, who="driver", lockstep=True)
+    assert _by_check(findings)["step index"].passed
     far = [*answers, _answer(1000, 0.01)]
     findings, _ = hc.check_handshake(readings, far, who="driver", lockstep=True)
     step = _by_check(findings)["step index"]
@@ -124,10 +127,14 @@ def test_a_substitute_rig_is_judged_on_run_id_sequence_values_and_waiting():
     assert all(f.passed for f in hc.check_readings(readings, limits, lockstep=True, forces=forces))
     zero = [_reading(k, k * 1e-3, run_id=0) for k in range(5)]
     assert not _by_check(hc.check_readings(zero, limits, lockstep=True))["run_id"].passed
-    # step 3 published before the force of step 2 arrived: it did not wait
-    early = [*forces[:2], _answer(2, 0.0035), *forces[3:]]
-    found = _by_check(hc.check_readings(readings, limits, lockstep=True, forces=early))
-    assert "published step 3 before the force answering step 2" in found["step sequence"].detail
+    # one reading ahead of the force at the monitor is delivery order, not a violation ...
+    late_one = [*forces[:2], _answer(2, 0.0035), *forces[3:]]
+    found = _by_check(hc.check_readings(readings, limits, lockstep=True, forces=late_one))
+    assert found["step sequence"].passed
+    # ... a rig that publishes every step before the force of the one before does not wait
+    late_all = [_answer(k, k * 1e-3 + 2e-3) for k in range(5)]
+    found = _by_check(hc.check_readings(readings, limits, lockstep=True, forces=late_all))
+    assert "published step 1 before the force answering step 0" in found["step sequence"].detail
     nan = [*readings, _reading(5, 0.005, stroke=(math.nan,) * N)]
     assert "not finite" in _by_check(hc.check_readings(nan, limits, lockstep=True))["values"].detail
 

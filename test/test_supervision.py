@@ -185,9 +185,10 @@ def test_a_child_killed_with_sigkill_is_reported_once_then_stopped_or_restarted(
         if policy == "stop":
             code = bringup.wait(timeout=60)
             for pid in children.values():  # every child is gone with it
-                assert not Path(f"/proc/{pid}").exists() or "Z" in Path(
-                    f"/proc/{pid}/stat"
-                ).read_text().split()[2]
+                assert (
+                    not Path(f"/proc/{pid}").exists()
+                    or "Z" in Path(f"/proc/{pid}/stat").read_text().split()[2]
+                )
         else:
             # the restarted driver answers again: new forces after the ones of the old one
             _spin_until(
