@@ -51,6 +51,7 @@ class Reading:
     stroke: tuple[float, ...]
     stroke_rate: tuple[float, ...]
     damper_names: tuple[str, ...] = ()
+    sent_s: float | None = None  # the publisher's source timestamp (system clock), if known
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ class Answer:
     mode: str = ""
     watchdog_active: bool = False
     damper_names: tuple[str, ...] = ()
+    sent_s: float | None = None  # the publisher's source timestamp (system clock), if known
 
 
 @dataclass
@@ -106,6 +108,13 @@ class Latency:
 
     def late_fraction(self, period_s: float) -> float:
         return float(np.mean(np.asarray(self.samples_s) > period_s)) if self.samples_s else 0.0
+
+
+def when(message: Reading | Answer) -> float:
+    """When a message was sent (its source timestamp) if known, else when it arrived: the
+    monitor takes its topics one message at a time, so under load its arrival times lag
+    and reorder, while the publishers' own timestamps order a reading and its answer."""
+    return message.t_s if message.sent_s is None else message.sent_s
 
 
 def first_arrivals(readings: Iterable[Reading]) -> dict[int, Reading]:
@@ -177,7 +186,7 @@ def check_handshake(
     # step indices, duplicates, latency: answers are matched against the readings that had
     # arrived before them (the monitor's own view; its queues are deep enough to keep all)
     ours = [a for a in answers if a.run_id == run_id]
-    by_time = sorted(first.values(), key=lambda r: r.t_s)
+    by_time = sorted(first.values(), key=when)
     steps_seen = sorted(first)
     answered: dict[int, Answer] = {}
     unknown: list[Answer] = []
@@ -187,11 +196,13 @@ def check_handshake(
     i = 0
     newest = -1
     for answer in ours:
-        while i < len(by_time) and by_time[i].t_s <= answer.t_s:
+        while i < len(by_time) and when(by_time[i]) <= when(answer):
             newest = max(newest, by_time[i].step)
             i += 1
         if answer.step not in first:
-            if answer.step > steps_seen[0]:  # older ones answer readings before the window
+            # before the window: it answers an older reading; inside it: the monitor lost
+            # that reading; only a step past every reading names none
+            if answer.step > steps_seen[-1]:
                 unknown.append(answer)
             continue
         if answer.step in answered:
@@ -203,7 +214,7 @@ def check_handshake(
         answered[answer.step] = answer
         if answer.step < newest:
             behind.append((answer.step, newest))
-        latency.samples_s.append(max(answer.t_s - first[answer.step].t_s, 0.0))
+        latency.samples_s.append(max(when(answer) - when(first[answer.step]), 0.0))
 
     if unknown:
         a = unknown[0]
@@ -223,7 +234,7 @@ def check_handshake(
     off_by_one = [(k, n) for k, n in behind if n == k + 1]
     if lockstep and unanswered:
         k = unanswered[0]
-        late_names = [a for a in ours if a.step == k - 1 and a.t_s > first[k].t_s]
+        late_names = [a for a in ours if a.step == k - 1 and when(a) > when(first[k])]
         if late_names:
             findings.append(
                 Finding(
@@ -394,12 +405,12 @@ def check_readings(
     elif lockstep:
         force_at = {}
         for f in forces:
-            force_at.setdefault(f.step, f.t_s)
+            force_at.setdefault(f.step, when(f))
         first = first_arrivals(readings)
         # Arrival order at the monitor is not causal (each publisher's delay is its own), so
         # one early reading proves nothing; a rig that does not wait shows it on most steps.
         paired = [k for k in steps[1:] if k - 1 in force_at]
-        early = [k for k in paired if first[k].t_s < force_at[k - 1]]
+        early = [k for k in paired if when(first[k]) < force_at[k - 1]]
         if paired and len(early) > 0.5 * len(paired):
             findings.append(
                 Finding(

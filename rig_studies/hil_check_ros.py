@@ -93,7 +93,7 @@ class Monitor:
             )
         node.create_subscription(DiagnosticArray, "/diagnostics", self._diagnostics, MONITOR_QOS)
 
-    def _reading(self, m: RigSensors) -> None:
+    def _reading(self, m: RigSensors, info) -> None:
         self.readings.append(
             hc.Reading(
                 time.monotonic(),
@@ -104,10 +104,11 @@ class Monitor:
                 tuple(m.damper_stroke),
                 tuple(m.damper_stroke_rate),
                 tuple(m.damper_names),
+                _sent_s(info),
             )
         )
 
-    def _command(self, m: DamperCurrent) -> None:
+    def _command(self, m: DamperCurrent, info) -> None:
         self.commands.append(
             hc.Answer(
                 time.monotonic(),
@@ -116,10 +117,11 @@ class Monitor:
                 tuple(m.current),
                 mode=m.mode,
                 damper_names=tuple(m.damper_names),
+                sent_s=_sent_s(info),
             )
         )
 
-    def _force(self, m: DamperForce) -> None:
+    def _force(self, m: DamperForce, info) -> None:
         self.forces.append(
             hc.Answer(
                 time.monotonic(),
@@ -129,6 +131,7 @@ class Monitor:
                 tuple(m.coil_current),
                 watchdog_active=m.watchdog_active,
                 damper_names=tuple(m.damper_names),
+                sent_s=_sent_s(info),
             )
         )
 
@@ -199,6 +202,12 @@ class Monitor:
         return [
             d for d in self.diagnostics if d[0] >= since_s and d[3] == 2 and d[1] not in exclude
         ]
+
+
+def _sent_s(info) -> float | None:
+    """A message's source timestamp [s, system clock] from rclpy's message info."""
+    stamp = info.get("source_timestamp") if isinstance(info, dict) else None
+    return stamp * 1e-9 if stamp else None
 
 
 class Processes:

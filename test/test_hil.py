@@ -29,7 +29,9 @@ def _hil_check(tmp_path, env, replace, mode, user_cmd, steps=300, extra=()) -> t
     report = tmp_path / f"{replace}_{mode}.md"
     args = ["--replace", replace, "--mode", mode, "--steps", str(steps), "--report", str(report)]
     if mode == "realtime":
-        args += ["--control-period-s", str(REALTIME_PERIOD_S)]
+        # latency is reported, not judged, here: on the shared 2-core VM the Python examples
+        # answer 30-80 % of the 2 ms periods late (the verdict: test_hil_check.py)
+        args += ["--control-period-s", str(REALTIME_PERIOD_S), "--max-late-fraction", "1.0"]
     done = subprocess.run(
         [sys.executable, "-m", "rig_studies.cli", "hil-check", *args, *extra, "--", *user_cmd],
         env=env,
