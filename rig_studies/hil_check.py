@@ -188,6 +188,7 @@ def check_handshake(
     ours = [a for a in answers if a.run_id == run_id]
     by_time = sorted(first.values(), key=when)
     steps_seen = sorted(first)
+    window_end_s = max(when(r) for r in readings if r.run_id == run_id)
     answered: dict[int, Answer] = {}
     unknown: list[Answer] = []
     behind: list[tuple[int, int]] = []  # (answered step, newest reading step) first answers
@@ -201,8 +202,10 @@ def check_handshake(
             i += 1
         if answer.step not in first:
             # before the window: it answers an older reading; inside it: the monitor lost
-            # that reading; only a step past every reading names none
-            if answer.step > steps_seen[-1]:
+            # that reading; after the newest reading was sent: the next reading is still on
+            # its way to the monitor. Only a step past every reading, sent while the newest
+            # reading was already out, names none.
+            if answer.step > steps_seen[-1] and when(answer) <= window_end_s:
                 unknown.append(answer)
             continue
         if answer.step in answered:

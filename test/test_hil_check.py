@@ -84,7 +84,10 @@ def test_run_id_zero_and_unknown_steps_are_violations():
     before_window = [_answer(-3 + k, 0.0) for k in range(3)] + answers  # answers older readings
     findings, _ = hc.check_handshake(readings, before_window, who="driver", lockstep=True)
     assert _by_check(findings)["step index"].passed
-    far = [*answers, _answer(1000, 0.01)]
+    in_flight = [*answers, _answer(5, 0.0045)]  # its reading is still on its way
+    findings, _ = hc.check_handshake(readings, in_flight, who="driver", lockstep=True)
+    assert _by_check(findings)["step index"].passed
+    far = [*answers, _answer(1000, 0.002)]
     findings, _ = hc.check_handshake(readings, far, who="driver", lockstep=True)
     step = _by_check(findings)["step index"]
     assert step.passed is False and "answered step 1000, which no reading named" in step.detail
