@@ -32,6 +32,7 @@
     recorders: 0                       # lockstep: recorders in the handshake
     recorder_max_lag_steps: 5          # lockstep: steps a recorder may trail
     cpu_affinity: ""                   # CPUs of the process, taskset syntax ("0", "1-2"); "": any
+    contract_version: 1                # read-only: the HIL contract version (docs/hil.md)
 
 /**/damper_ctrl:
   ros__parameters:
