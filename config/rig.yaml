@@ -8,7 +8,7 @@
     mode: lockstep                     # lockstep | realtime
     control_period_s: 0.001            # control exchange period [s]
     physics_substeps: 4                # physics sub-steps per control period
-    excitation: none                   # none | config/excitation/ name | YAML file | {inline mapping}
+    excitation: startup_sinusoid       # 1 mm / 20 m, so the first look shows moving signals; none | config/excitation/ name | YAML file | {inline mapping}
     nonlinear_contact: true            # creep saturation + flange contact
     initial_wheelset_lateral_m: 0.0    # initial wheelset lateral disturbance [m]
     damper: railway_secondary_lateral  # model for the off-state fail-safe force

@@ -414,7 +414,7 @@ PARAMETERS = (
     ),
     _spec(
         "excitation",
-        "none",
+        "startup_sinusoid",
         "roller excitation: none, a name in config/excitation/, a "
         "YAML file, or an inline YAML mapping",
         check=_check_excitation,

@@ -34,8 +34,8 @@ NODES = ("rig_sim", "damper_ctrl", "current_driver")
 # The nodes that read /rig/sensors: rig_sim's lock-step start waits for this many readers.
 SENSOR_READERS = ("damper_ctrl", "current_driver")
 # What an interactive start (rig_bringup, the launch file) excites the rollers with, so the
-# first look at /rig/sensors shows moving signals (config/excitation/startup_sinusoid.yaml);
-# the nodes' own default, and so direct mode and every study, stays "none".
+# first look at /rig/sensors shows moving signals (config/excitation/startup_sinusoid.yaml),
+# rig_sim's own default too; studies set theirs in the scenario files (default "none").
 STARTUP_EXCITATION = "startup_sinusoid"
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import array
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+from struct import error as struct_error
 from typing import Any
 
 import numpy as np
@@ -146,32 +147,16 @@ def on_set_validator(
     return callback
 
 
-# CDR representation identifiers (the first two bytes of a serialized message) and the
-# largest alignment of primitives in each: plain CDR aligns 8-byte values to 8, XCDR2 to 4.
-_CDR_LAYOUTS = {b"\x00\x00": (">", 8), b"\x00\x01": ("<", 8), b"\x00\x06": (">", 4),
-                b"\x00\x07": ("<", 4)}  # fmt: skip
-
-
 def loop_message_identity(serialized: bytes) -> tuple[int, int] | None:
-    """(run_id, step index) of a serialized loop message — a std_msgs/Header, then uint64
-    run_id, then the uint64 step (or answered step) index, as every roller_rig_msgs type
-    but RecorderProgress has them — read from the CDR bytes without deserialising: a
-    foreign message costs a struct unpack, not the arrays' conversion. None if the bytes
-    are not such a message."""
-    import struct
+    """(run_id, step index) of a serialized loop message read from its CDR bytes without
+    deserialising (rig_studies.recording.loop_step_of_cdr): a foreign message costs a
+    struct unpack, not the arrays' conversion. None if the bytes are not such a message."""
+    from rig_studies.recording import loop_step_of_cdr
 
-    layout = _CDR_LAYOUTS.get(bytes(serialized[:2]))
-    if layout is None or len(serialized) < 20:
+    try:
+        return loop_step_of_cdr(serialized)
+    except (ValueError, struct_error):
         return None
-    order, alignment = layout
-    body = memoryview(serialized)[4:]  # after the encapsulation header
-    (frame_id_length,) = struct.unpack_from(order + "I", body, 8)  # after stamp sec, nanosec
-    offset = 12 + frame_id_length
-    offset += -offset % alignment
-    if offset + 16 > len(body):
-        return None
-    run_id, step_index = struct.unpack_from(order + "QQ", body, offset)
-    return run_id, step_index
 
 
 def to_float_array(values: np.ndarray) -> array.array:

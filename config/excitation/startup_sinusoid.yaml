@@ -1,8 +1,8 @@
-# What rig_bringup and launch/rig.launch.py excite the rollers with unless told otherwise
-# (--excitation / excitation:=): small enough to leave the vehicle's behaviour alone,
+# rig_sim's default excitation (config/rig.yaml; rig_bringup --excitation and the launch
+# file's excitation:= override it): small enough to leave the vehicle's behaviour alone,
 # large enough that the first look at /rig/sensors shows every signal moving (with
-# "none" every signal is exactly 0.0, which reads as broken). Studies and direct mode
-# keep the nodes' own default, none; `--excitation none` gives a still rig.
+# "none" every signal is exactly 0.0, which reads as broken). Studies set their own
+# (scenario files, default none); `excitation:=none` gives a still rig.
 type: sinusoidal
 # assumed: 1 mm, a third of sinusoidal_3mm_20m and well inside the flangeway clearance
 # (~±7 mm), so no flange contact; at 200 km/h it gives bogie-frame accelerations of
