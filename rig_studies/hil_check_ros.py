@@ -354,7 +354,12 @@ def run(s: Settings) -> tuple[list[hc.Finding], list[tuple[str, str]]]:
         while matched_at is None or max(answered(), read()) < s.steps:  # readings count too:
             rclpy.spin_once(monitor.node, timeout_sec=0.02)  # a silent peer ends it as well
             now = time.monotonic()
-            if matched_at is None and monitor.matched():
+            # In real time the rig steps whether or not the user's node is up yet: judge
+            # from its first answer (its readiness signal), or from --startup-timeout-s on,
+            # when it is judged silent. (A driver that took 5 s to start under load was
+            # judged silent on the 450 readings before its first answer.)
+            ready = lockstep or any(judged()) or now - started_at > s.startup_timeout_s
+            if matched_at is None and monitor.matched() and ready:
                 matched_at = now
                 monitor.since(now)
             if monitor.readings and monitor.readings[-1].step > newest:  # re-sends are not

@@ -47,6 +47,16 @@ def _new_run(watcher: Watcher, old_run: int) -> int | None:
     return next((run for run in watcher.runs if run != old_run), None)
 
 
+def _wait_for_rig_diagnostics(loop: LoopProcesses, watcher: Watcher) -> None:
+    """Until the watcher has rig_sim's /diagnostics (volatile): a rig_sim that ends soon
+    after its peers come (a refusal, a divergence) must not end before the watcher hears."""
+    watcher.spin_until(
+        lambda: loop.running("rig_sim") and watcher.latest_status("rig_sim: loop") is not None,
+        STARTUP_CEILING_S,
+        "rig_sim's first diagnostics",
+    )
+
+
 def _rig_error(watcher: Watcher, text: str) -> bool:
     status = watcher.latest_status("rig_sim: loop")
     return status is not None and status.level == ERROR and text in status.message
@@ -185,8 +195,9 @@ def test_a_diverging_simulation_stops_stepping_with_an_error_and_no_traceback(
     log = tmp_path / "rig_sim.log"
     with open(log, "w") as stderr:
         loop.start("rig_sim", stderr=stderr)
-        loop.start("damper_ctrl", "current_driver")
         try:
+            _wait_for_rig_diagnostics(loop, watcher)  # or its last ERROR could be missed
+            loop.start("damper_ctrl", "current_driver")
             watcher.spin_until(
                 lambda: _rig_error(watcher, "simulation diverged"),
                 STARTUP_CEILING_S,
@@ -229,8 +240,10 @@ def test_a_second_force_publisher_at_start_refuses_a_lockstep_run(tmp_path, ros_
 
     intruder = watcher.node.create_publisher(DamperForce, "/rig/damper_force", 10)
     loop = LoopProcesses(tmp_path, ros_env, overrides={"rig_sim": {"diagnostics_period_s": 0.2}})
-    loop.start()
+    loop.start("rig_sim")
     try:
+        _wait_for_rig_diagnostics(loop, watcher)  # or its refusal could be missed
+        loop.start("damper_ctrl", "current_driver")
         code = None
         watcher.spin_until(
             lambda: _rig_error(watcher, "refusing to start"), STARTUP_CEILING_S, "the refusal"
