@@ -54,21 +54,15 @@ class RunFollower:
             raise RejectedInput("foreign_run", "run_id 0: the message names no run")
         if self._silent(now_s):
             return Verdict.SAME_RUN if run_id == self.run_id else Verdict.NEW_RUN
-        if run_id != self.run_id:
-            raise RejectedInput(
-                "foreign_run", f"run {run_id} is not the run {self.run_id} this node follows"
-            )
-        if step_index > self.newest_step + self.max_step_ahead:
-            raise RejectedInput(
-                "ahead",
-                f"step {step_index} is more than {self.max_step_ahead} steps past the newest "
-                f"accepted step {self.newest_step}",
-            )
+        self._check_followed(run_id, step_index)
         return Verdict.SAME_RUN
 
     def check_answer(self, run_id: int, step_index: int) -> None:
         """RejectedInput unless an answer (a command) names the followed run and a step inside
         the window; answers never adopt a run."""
+        self._check_followed(run_id, step_index)
+
+    def _check_followed(self, run_id: int, step_index: int) -> None:
         if run_id == 0 or run_id != self.run_id:
             raise RejectedInput(
                 "foreign_run", f"run {run_id} is not the run {self.run_id} this node follows"
@@ -77,7 +71,7 @@ class RunFollower:
             raise RejectedInput(
                 "ahead",
                 f"step {step_index} is more than {self.max_step_ahead} steps past the newest "
-                f"reading {self.newest_step}",
+                f"accepted reading {self.newest_step}",
             )
 
     def may_adopt(self, run_id: int, now_s: float) -> bool:

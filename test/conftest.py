@@ -56,3 +56,18 @@ def ros_env() -> dict[str, str]:
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+@pytest.fixture
+def watcher():
+    """A loop Watcher (test/ros_peers/loop.py) in an rclpy context of its own, for one test
+    of the ROS loop (test_ros_loop.py, test_ros_faults.py)."""
+    import rclpy
+
+    from test.ros_peers.loop import Watcher
+
+    rclpy.init()
+    watch = Watcher()
+    yield watch
+    watch.close()
+    rclpy.try_shutdown()

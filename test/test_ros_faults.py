@@ -19,28 +19,16 @@ import pytest
 rclpy = pytest.importorskip("rclpy", reason="needs the sourced workspace (./rig test)")
 
 from rig_sim.loop_peers import endpoint_gid  # noqa: E402
-from rig_studies.direct import DirectLoop  # noqa: E402
-from test.ros_peers.loop import STARTUP_CEILING_S, LoopProcesses, Watcher  # noqa: E402
+from test.ros_peers.loop import (  # noqa: E402
+    STARTUP_CEILING_S,
+    LoopProcesses,
+    Watcher,
+    direct_positions,
+)
 
 SPEED_KMH = 300.0
 DISTURBANCE_M = 0.003
 ERROR = b"\x02"
-
-
-@pytest.fixture
-def watcher():
-    rclpy.init()
-    watch = Watcher()
-    yield watch
-    watch.close()
-    rclpy.try_shutdown()
-
-
-def _direct_positions(values: dict, n_steps: int) -> np.ndarray:
-    params = {
-        node: {k: v for k, v in p.items() if k != "use_sim_time"} for node, p in values.items()
-    }
-    return np.asarray(DirectLoop(params).run(n_steps).positions)
 
 
 def _new_run(watcher: Watcher, old_run: int) -> int | None:
@@ -111,7 +99,7 @@ def test_a_restarted_rig_sim_is_answered_from_step_0_and_its_run_is_a_fresh_one(
     print(f"restarted rig_sim: {n_steps} steps of run {second_run} {answered_after_s:.1f} s after")
     # The peers reset their cores: the new run is the fresh start direct mode computes, bit
     # for bit (controller filters, coil currents and Bouc-Wen states start from zero again).
-    expected = _direct_positions(loop.values, n_steps + 1)
+    expected = direct_positions(loop.values, n_steps + 1)
     seen = sorted(k for k in states if k <= n_steps)
     assert len(seen) > n_steps // 2, "the watcher saw too little of the new run"
     got = np.array([states[k].position for k in seen])

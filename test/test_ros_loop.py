@@ -15,27 +15,15 @@ from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 
-from rig_studies.direct import DirectLoop  # noqa: E402
-from test.ros_peers.loop import STARTUP_CEILING_S, LoopProcesses, Watcher  # noqa: E402
+from test.ros_peers.loop import (  # noqa: E402
+    STARTUP_CEILING_S,
+    LoopProcesses,
+    Watcher,
+    direct_positions,
+)
 
 SPEED_KMH = 300.0
 DISTURBANCE_M = 0.003
-
-
-@pytest.fixture
-def watcher():
-    rclpy.init()
-    watch = Watcher()
-    yield watch
-    watch.close()
-    rclpy.try_shutdown()
-
-
-def _direct_positions(values: dict, n_steps: int) -> np.ndarray:
-    params = {
-        node: {k: v for k, v in p.items() if k != "use_sim_time"} for node, p in values.items()
-    }
-    return np.asarray(DirectLoop(params).run(n_steps).positions)
 
 
 def _thread_cpus(pid: int) -> set[frozenset[int]]:
@@ -88,7 +76,7 @@ def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, wat
         codes = loop.stop()
     assert codes == {"rig_sim": 0, "damper_ctrl": 0, "current_driver": 0}, codes
     ros_positions = np.array([watcher.states[k].position for k in range(n_steps)])
-    direct = _direct_positions(loop.values, n_steps)
+    direct = direct_positions(loop.values, n_steps)
     assert np.abs(ros_positions[-1]).max() > 1e-4, "the disturbance should still be visible"
     np.testing.assert_array_equal(ros_positions, direct)  # tolerance: zero, bit for bit
 
@@ -419,7 +407,7 @@ def test_malformed_messages_are_rejected_counted_and_do_not_touch_the_trajectory
     recorded = next(k for k in range(len(watcher.states) + 1) if k not in watcher.states)
     assert recorded > n_steps
     ros_positions = np.array([watcher.states[k].position for k in range(recorded)])
-    np.testing.assert_array_equal(ros_positions, _direct_positions(loop.values, recorded))
+    np.testing.assert_array_equal(ros_positions, direct_positions(loop.values, recorded))
 
 
 def test_rigctl_echo_hz_and_record_against_a_running_loop(tmp_path, ros_env, watcher):

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
@@ -225,3 +226,13 @@ class Watcher:
 
     def close(self) -> None:
         self.node.destroy_node()
+
+
+def direct_positions(values: dict, n_steps: int) -> np.ndarray:
+    """The positions of ``n_steps`` steps of direct (no-ROS) mode with the loop's values."""
+    from rig_studies.direct import DirectLoop
+
+    params = {
+        node: {k: v for k, v in p.items() if k != "use_sim_time"} for node, p in values.items()
+    }
+    return np.asarray(DirectLoop(params).run(n_steps).positions)
