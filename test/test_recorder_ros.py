@@ -308,7 +308,11 @@ def test_sigkill_leaves_a_file_that_opens_and_recovers(tmp_path, ros_env, observ
     size = bag.stat().st_size
     tally, metadata, steps = _read_back(bag)  # as it is: no recovery step
     with open(bag, "rb") as stream:
-        last_log_ns = max(m.log_time for _s, _c, m in make_reader(stream).iter_messages())
+        # file order, as _read_back: once (1 run in 4) the log-time-ordered read of a
+        # killed file yielded no message while the file-order read had them all; the
+        # provisional summary's message indexes are suspect (docs/recording.md, Known issue)
+        messages = make_reader(stream).iter_messages(log_time_order=False)
+        last_log_ns = max(m.log_time for _s, _c, m in messages)
     lost_s = (killed_ns - last_log_ns) / 1e9
     kept = steps["/rig/sensors"]
     assert lost_s <= 1.0, f"{lost_s:.3f} s of the run lost"
