@@ -32,6 +32,8 @@ from rig_sim.parameter_spec import DEFAULT_NAMESPACE
 from rig_sim.rig_station import PARAMETERS, RealtimeSchedule, build_rig_station
 from rig_studies import ros_support as ros
 
+PAIRING_SETTLE_S = 0.5  # lockstep start: the force publishers unchanged this long [s]
+
 
 class RigSimNode(Node):
     def __init__(self, **node_options) -> None:
@@ -80,6 +82,8 @@ class RigSimNode(Node):
             self.values["paired_driver"], self.get_fully_qualified_name(), self.force_topic
         )
         self._publish_pending = False  # lockstep: a step waiting for the recorders
+        self._force_gids: tuple[str, ...] = ()
+        self._force_gids_since = time.monotonic()
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(
@@ -125,6 +129,20 @@ class RigSimNode(Node):
             and self.census.paired_present(self.get_publishers_info_by_topic(self.force_topic))
         )
 
+    def _force_publishers_settled(self, now: float) -> bool:
+        """(lockstep start) The set of force publishers has not changed for
+        PAIRING_SETTLE_S: discovery reports participants one by one, and pairing with the
+        first one seen would miss a second one that refuses the run."""
+        gids = tuple(
+            sorted(
+                str(info.endpoint_gid)
+                for info in self.get_publishers_info_by_topic(self.force_topic)
+            )
+        )
+        if gids != self._force_gids:
+            self._force_gids, self._force_gids_since = gids, now
+        return now - self._force_gids_since >= PAIRING_SETTLE_S
+
     def _pair_driver(self) -> str:
         """(lockstep start) '' if the force publishers allow a run, else why not."""
         self.census.update(self.get_publishers_info_by_topic(self.force_topic))
@@ -135,7 +153,7 @@ class RigSimNode(Node):
             return
         now = time.monotonic()
         if not self.started:
-            if self._peers_present():
+            if self._peers_present() and self._force_publishers_settled(now):
                 refusal = self._pair_driver()
                 if refusal:
                     self._fail(refusal)

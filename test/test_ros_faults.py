@@ -223,33 +223,39 @@ def test_a_diverging_simulation_stops_stepping_with_an_error_and_no_traceback(
 
 def test_a_second_force_publisher_at_start_refuses_a_lockstep_run(tmp_path, ros_env, watcher):
     """Item 2: one foreign force for step k advanced the physics (12345 N applied) and a
-    foreign publisher drove 387-389 steps in 3 s, unnamed on /diagnostics."""
+    foreign publisher drove 387-389 steps in 3 s, unnamed on /diagnostics. Here the
+    driver and a second force publisher are up before rig_sim: it must refuse to start."""
     from roller_rig_msgs.msg import DamperForce
 
     intruder = watcher.node.create_publisher(DamperForce, "/rig/damper_force", 10)
     loop = LoopProcesses(tmp_path, ros_env, overrides={"rig_sim": {"diagnostics_period_s": 0.2}})
-    loop.start("rig_sim")
+    log = tmp_path / "rig_sim.log"
     try:
-        _wait_for_rig_diagnostics(loop, watcher)  # or its refusal could be missed
         loop.start("damper_ctrl", "current_driver")
-        code = None
-        watcher.spin_until(
-            lambda: _rig_error(watcher, "refusing to start"), STARTUP_CEILING_S, "the refusal"
+        watcher.spin_until(  # both force publishers exist before rig_sim starts
+            lambda: (
+                loop.running("current_driver")
+                and len(watcher.node.get_publishers_info_by_topic("/rig/damper_force")) >= 2
+            ),
+            STARTUP_CEILING_S,
+            "the driver's force publisher",
         )
-        code = loop.wait("rig_sim", 60)
-        message = watcher.latest_status("rig_sim: loop").message
         ours = next(
             info
             for info in watcher.node.get_publishers_info_by_topic("/rig/damper_force")
             if info.node_name == "loop_watcher"
         )
+        with open(log, "w") as stderr:
+            loop.start("rig_sim", stderr=stderr)
+            code = loop.wait("rig_sim", STARTUP_CEILING_S)
     finally:
         loop.stop()
         watcher.node.destroy_publisher(intruder)
-    print(message)
+    text = log.read_text()
+    print(text)
     assert code == 1
-    assert f"GID {endpoint_gid(ours)}" in message
-    assert "paired_driver names none" in message
+    assert "refusing to start" in text and "paired_driver names none" in text
+    assert f"GID {endpoint_gid(ours)}" in text
     assert not watcher.states, "a refused run must not step"
 
 
