@@ -82,16 +82,17 @@ class DriverStation:
         """Take a current command; in lockstep, answer if its reading is already in.
 
         ``mode`` is the message's mode string, checked against :data:`COMMAND_MODES` after
-        the currents and the step index (None: not from the wire, e.g. direct mode)."""
+        the currents and before the step index (None: not from the wire, e.g. direct
+        mode)."""
         try:
             current = checked_array("current", current_a, self.n_dampers)
+            if mode is not None:  # content before sequence: a bad mode is bad at any step
+                checked_mode(mode)
             newest = self._command[0] if self._command else self._last_index()
             if answers_step_index < newest:
                 raise RejectedInput(
                     "stale", f"command for step {answers_step_index} is older than step {newest}"
                 )
-            if mode is not None:
-                checked_mode(mode)
         except RejectedInput as error:
             self.command_counters.reject(error)
             return None

@@ -164,3 +164,16 @@ def test_station_accepts_the_documented_command_modes(mode):
     station.on_sensors(0, 0.0, [0.0] * 4, [0.0] * 4)
     assert station.on_command(0, [0.5] * 4, mode) is not None
     assert station.command_counters.rejected["mode"] == 0
+
+
+def test_a_bad_mode_is_counted_as_such_even_for_a_stale_step():
+    """Content before sequence: a test injecting a bad mode from a watcher that trails the
+    loop once saw it counted stale, and its mode counter never moved."""
+    from damper_ctrl.driver_station import build_driver_station
+
+    station = build_driver_station({"mode": "lockstep"})
+    station.on_sensors(5, 0.005, [0.0] * 4, [0.0] * 4)
+    station.on_command(5, [1.0] * 4, "constant")
+    assert station.on_command(1, [1.0] * 4, "peer/const") is None
+    assert station.command_counters.rejected["mode"] == 1
+    assert station.command_counters.rejected["stale"] == 0

@@ -101,9 +101,10 @@ def test_driver_rejects_and_counts_a_command_mode_outside_the_documented_set(pla
         watcher.spin_until(lambda: watcher.states, 120, "the loop to run")
         injected = 3
         for _ in range(injected):
-            # The loop's run, finite currents and a step still to come: only the mode is
-            # wrong. Accepted, it would hold the driver at that future step and stall the
-            # lock-step loop.
+            # The loop's run, finite currents, a step inside the driver's window: only the
+            # mode is wrong. The driver checks it before the step index, so the watcher's
+            # lag behind the loop (hundreds of steps under load: the command was once
+            # counted stale instead) does not matter.
             newest = watcher.states[max(watcher.states)]
             injector.publish(
                 DamperCurrent(
