@@ -26,11 +26,11 @@
     diagnostics_period_s: 1.0          # /diagnostics period [s, wall clock]
     run_id: 0                          # run identity on every message; 0: random at start
     paired_driver: ""                  # driver whose forces count; "": the sole one at start
-    max_damper_force_n: 100000.0       # larger forces are rejected [N] (assumed, see rig_sim)
-    max_displacement: 0.5              # divergence bound on every coordinate [m, rad]
-    max_acceleration_mps2: 2000.0      # divergence bound on measured accelerations [m/s^2]
+    max_damper_force_n: 100000.0       # assumed: 3x the default set's largest force, 60 kN s/m at 0.5 m/s [N]
+    max_displacement: 0.5              # assumed: 50x the ~10 mm flange clearance; divergence bound [m, rad]
+    max_acceleration_mps2: 2000.0      # assumed: ~200 g, 16x the worst hunting seen (124 m/s^2) [m/s^2]
     recorders: 0                       # lockstep: recorders in the handshake
-    recorder_max_lag_steps: 5          # lockstep: steps a recorder may trail
+    recorder_max_lag_steps: 5          # below the loop writers' depth 10, so no step is lost (docs/recording.md)
     cpu_affinity: ""                   # CPUs of the process, taskset syntax ("0", "1-2"); "": any
     contract_version: 1                # read-only: the HIL contract version (docs/hil.md)
 
@@ -47,8 +47,8 @@
     control_period_s: 0.001            # [s], as rig_sim
     estimator_cutoff_hz: 0.1           # velocity-estimator high-pass cut-off [Hz]
     n_dampers: 4
-    run_switch_silence_s: 1.0          # silence of the followed run before a new run is adopted [s]
-    max_step_ahead: 1000               # readings further ahead than this are rejected [steps]
+    run_switch_silence_s: 1.0          # assumed: 5x the 200 ms lock-step re-send, so a live run is never dropped [s]
+    max_step_ahead: 1000               # assumed: 1 s at 1 kHz, beyond any real gap between readings [steps]
     cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any
 
 /**/current_driver:
@@ -62,6 +62,6 @@
     control_period_s: 0.001            # [s], as rig_sim
     damper_substeps: 0                 # 0: the damper file's default
     n_dampers: 4
-    run_switch_silence_s: 1.0          # silence of the followed run before a new run is adopted [s]
-    max_step_ahead: 1000               # readings further ahead than this are rejected [steps]
+    run_switch_silence_s: 1.0          # assumed: 5x the 200 ms lock-step re-send, so a live run is never dropped [s]
+    max_step_ahead: 1000               # assumed: 1 s at 1 kHz, beyond any real gap between readings [steps]
     cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any

@@ -7,11 +7,11 @@ type: sinusoidal
 # assumed: 1 mm, a third of sinusoidal_3mm_20m and well inside the flangeway clearance
 # (~±7 mm), so no flange contact; at 200 km/h it gives bogie-frame accelerations of
 # ~0.3 m/s^2, clearly non-zero yet far below the EN 14363 hunting limit
-lateral_amplitude_m: 0.001
+lateral_amplitude_m: 0.001  # assumed: see above
 # assumed: 20 m, as sinusoidal_3mm_20m: 2.8 Hz at 200 km/h, between the carbody's lateral
 # modes (~1 Hz) and the bogies' (several Hz), so it excites neither at resonance
-wavelength_m: 20.0
-cross_level_amplitude_rad: 0.0
-phase_rad: 0.0
-start_distance_m: 0.0
-taper_length_m: 20.0  # ramp-in over the first 20 m: no step at start
+wavelength_m: 20.0  # assumed: see above
+cross_level_amplitude_rad: 0.0  # assumed: lateral input only, the signal a newcomer looks at
+phase_rad: 0.0  # assumed: any phase shows the same motion
+start_distance_m: 0.0  # assumed: moving from the first step
+taper_length_m: 20.0  # assumed: one wavelength of ramp-in, so no step at start
