@@ -48,12 +48,16 @@ class Observer:
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.progress: list[RecorderProgress] = []
         self.statuses: list = []
-        self.node.create_subscription(
+        self.progress_subscription = self.node.create_subscription(
             RecorderProgress, "/rig/recorder_progress", self.progress.append, qos
         )
         self.node.create_subscription(
             DiagnosticArray, "/diagnostics", lambda m: self.statuses.extend(m.status), qos
         )
+
+    def matched_to_recorder(self) -> bool:
+        """The recorder's acknowledgements will reach this node (endpoint matched)."""
+        return self.progress_subscription.get_publisher_count() >= 1
 
     def acknowledged(self) -> int:
         return self.progress[-1].step_index if self.progress else -1
@@ -187,7 +191,7 @@ def test_recorder_paces_a_gated_rig_and_misses_no_step(tmp_path, ros_env, observ
     not _has_recorder_handshake(), reason="rig_sim has no 'recorders' parameter yet"
 )
 def test_lockstep_recorder_in_the_handshake_keeps_every_step(tmp_path, ros_env, observer):
-    n_steps = 1500
+    n_steps = 3000  # about 4 s at 800 steps/s: room to stop the recorder mid-run
     bag = tmp_path / "lockstep.mcap"  # recorder started below with --lockstep
     loop = LoopProcesses(
         tmp_path,
@@ -203,18 +207,31 @@ def test_lockstep_recorder_in_the_handshake_keeps_every_step(tmp_path, ros_env, 
         },
     )
     recorder = _start_recorder(bag, ros_env, "--lockstep")
+    rig_sim_ended = lambda: loop.processes["rig_sim"].poll() is not None  # noqa: E731
     try:
-        loop.start()
-        observer.spin_until(lambda: observer.acknowledged() >= 300, "the recording to run")
+        # rig_sim cannot step before damper_ctrl, its third sensors reader, is up: this node
+        # matches the recorder's acknowledgements first, or a fast run may end unseen (CI)
+        loop.start("rig_sim", "current_driver")
+        observer.spin_until(
+            lambda: loop.running("rig_sim") and observer.matched_to_recorder(),
+            "the recorder's progress publisher",
+        )
+        loop.start("damper_ctrl")
+        observer.spin_until(
+            lambda: observer.acknowledged() >= 300 or rig_sim_ended(), "the recording to run"
+        )
         recorder.send_signal(signal.SIGSTOP)  # a recorder starved by load: the rig must wait
         try:
+            assert not rig_sim_ended(), "rig_sim ended before the recorder was stopped"
             reports = len(observer.statuses)
             observer.spin_until(  # rig_sim's diagnostics go on while its loop waits
                 lambda: (
                     sum(1 for s in observer.statuses[reports:] if s.name == "rig_sim: loop") >= 5
+                    or rig_sim_ended()
                 ),
                 "rig_sim to report while the recorder is stopped",
             )
+            assert not rig_sim_ended(), "rig_sim ended while its recorder was stopped"
             held, stalled_at = observer.acknowledged(), observer.rig_step()
             # the default recorder_max_lag_steps is 5; the ack seen here may trail by a few
             assert stalled_at <= held + 10, f"rig_sim ran on to {stalled_at} (ack {held})"
