@@ -62,7 +62,7 @@ class RigSimNode(Node):
         self.create_subscription(
             DamperForce,
             "damper_force",
-            ros.locked(self.loop_lock, self._on_force_bytes),
+            self._on_force_bytes,  # takes loop_lock itself, only for an answer of this run
             ros.ANSWER_SUBSCRIPTION_QOS,
             raw=True,  # the run id is read from the bytes: a flood is cheap to reject
         )
@@ -183,12 +183,15 @@ class RigSimNode(Node):
             self.sensors_pub.publish(self._sensors_msg)  # ask again: peers answer repeats
 
     def _on_force_bytes(self, serialized: bytes) -> None:
+        """A force as bytes. A foreign one is counted without loop_lock (the run id never
+        changes during a run), so a flood of them cannot hold the stepping thread up."""
         identity = ros.loop_message_identity(serialized)
-        run_id = None if identity is None else identity[0]
-        if run_id != self.station.run_id:
-            self.station.reject_foreign_run(run_id)
+        if identity is None or identity[0] != self.station.run_id:
+            self.station.reject_foreign_run(None if identity is None else identity[0])
             return
-        self._on_force(deserialize_message(serialized, DamperForce))
+        with self.loop_lock:
+            if not self.finished.done() and self.station.screen(*identity):
+                self._on_force(deserialize_message(serialized, DamperForce))
 
     def _on_force(self, msg: DamperForce) -> None:
         if self.finished.done():

@@ -92,7 +92,6 @@ class RigStation:
     def _checked_force(self, run_id: int, answers_step_index: int, force_n) -> np.ndarray | None:
         """The force if it can be used, else None (counted by reason). The run first: a
         flood of foreign messages costs an integer compare each."""
-        k = self.simulator.step_index
         try:
             if run_id != self.run_id:
                 raise RejectedInput(
@@ -105,20 +104,40 @@ class RigStation:
                     "out_of_range",
                     f"force {largest:.6g} N exceeds max_damper_force_n {self.max_force_n:g} N",
                 )
-            if answers_step_index < (k if self.lockstep else self._held_index + 1):
-                raise RejectedInput(
-                    "stale", f"force answers step {answers_step_index}, the rig is at step {k}"
-                )
-            if answers_step_index > k:
-                raise RejectedInput(
-                    "future",
-                    f"force answers step {answers_step_index}, the rig is only at step {k}",
-                )
+            out_of_sequence = self._sequence_rejection(answers_step_index)
+            if out_of_sequence is not None:
+                raise out_of_sequence
         except RejectedInput as error:
             self.counters.reject(error)
             return None
         self.counters.accepted += 1
         return force
+
+    def screen(self, run_id: int | None, answers_step_index: int) -> bool:
+        """Whether a force with this identity (read from its bytes) is worth decoding: a
+        foreign, stale or future one is counted here, so a flood of them costs an integer
+        compare each instead of a deserialisation (issue 15, item 6)."""
+        if run_id != self.run_id:
+            self.reject_foreign_run(run_id)
+            return False
+        out_of_sequence = self._sequence_rejection(answers_step_index)
+        if out_of_sequence is not None:
+            self.counters.reject(out_of_sequence)
+            return False
+        return True
+
+    def _sequence_rejection(self, answers_step_index: int) -> RejectedInput | None:
+        """A stale or future answer's rejection, None for one in sequence."""
+        k = self.simulator.step_index
+        if answers_step_index < (k if self.lockstep else self._held_index + 1):
+            return RejectedInput(
+                "stale", f"force answers step {answers_step_index}, the rig is at step {k}"
+            )
+        if answers_step_index > k:
+            return RejectedInput(
+                "future", f"force answers step {answers_step_index}, the rig is only at step {k}"
+            )
+        return None
 
     def reject_foreign_run(self, run_id: int | None) -> None:
         """Count a force that names another run (None: not a loop message at all)."""

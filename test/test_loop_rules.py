@@ -102,10 +102,8 @@ def test_a_recorder_holds_a_step_until_it_has_the_one_its_lag_allows():
     assert RecorderGate(expected=0, max_lag_steps=5).allows(10**9)
 
 
-def _rig(**overrides):
-    values = node_parameters(
-        config_dir() / "rig.yaml", mode="lockstep", extra={"rig_sim": overrides}
-    )
+def _rig(mode: str = "lockstep", **overrides):
+    values = node_parameters(config_dir() / "rig.yaml", mode=mode, extra={"rig_sim": overrides})
     return build_rig_station({k: v for k, v in values["rig_sim"].items() if k != "use_sim_time"})
 
 
@@ -118,6 +116,22 @@ def test_the_rig_takes_only_forces_of_its_run_within_the_force_limit():
     assert rig.counters.rejected["foreign_run"] == 1
     assert rig.counters.rejected["out_of_range"] == 2
     assert rig.on_force(0, np.full(4, 999.0), run_id=RUN) and rig.step_index == 1
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_force_is_screened_by_its_identity_before_it_is_decoded(mode):
+    """Item 6: a flood of foreign, stale or future forces is counted from the identity
+    read off the bytes; only an answer in sequence is worth deserialising."""
+    rig = _rig(mode=mode, run_id=RUN)
+    rig.on_force(0, np.zeros(4), run_id=RUN)
+    if mode == "realtime":
+        rig.tick(0.0)  # steps with the held answer of step 0
+    assert rig.step_index == 1
+    assert not rig.screen(OTHER, 1) and not rig.screen(None, 1)
+    assert not rig.screen(RUN, 0) and not rig.screen(RUN, 2)
+    assert rig.screen(RUN, 1)
+    counted = rig.counters.rejected
+    assert (counted["foreign_run"], counted["stale"], counted["future"]) == (2, 1, 1)
 
 
 def _diverging_parameters() -> dict:
