@@ -32,7 +32,10 @@ from rig_sim.parameter_spec import DEFAULT_NAMESPACE
 from rig_sim.rig_station import PARAMETERS, RealtimeSchedule, build_rig_station
 from rig_studies import ros_support as ros
 
-PAIRING_SETTLE_S = 0.5  # lockstep start: the force publishers unchanged this long [s]
+# lockstep start: the force publishers unchanged this long [s]; 4 periods of the loopback
+# profile's 0.25 s participant announcements (config/dds/fastdds_localhost.xml), within
+# which a participant already running is found (measured 0.12-0.37 s)
+PAIRING_SETTLE_S = 1.0
 
 
 class RigSimNode(Node):
@@ -78,6 +81,7 @@ class RigSimNode(Node):
             )
         self.force_topic = self.resolve_topic_name("damper_force")
         self.sensors_topic = self.resolve_topic_name("sensors")
+        self.recorder_topic = self.resolve_topic_name("recorder_progress")
         self.census = PublisherCensus(
             self.values["paired_driver"], self.get_fully_qualified_name(), self.force_topic
         )
@@ -91,6 +95,7 @@ class RigSimNode(Node):
         )
         self.started = False
         self.start_wall = time.monotonic()
+        self._next_wait_report = self.start_wall + 5.0
         self.last_progress_wall = self.start_wall
         self.first_step_wall = time.monotonic()
         self.schedule: RealtimeSchedule | None = None
@@ -119,14 +124,35 @@ class RigSimNode(Node):
         self.values[name] = value
 
     # ------------------------------------------------------------------ lockstep
-    def _peers_present(self) -> bool:
-        return (
-            self.sensors_pub.get_subscription_count() >= self.values["sensors_subscribers"]
-            and self.state_pub.get_subscription_count() >= self.values["state_subscribers"]
-            and self.count_publishers(self.force_topic) >= 1
-            and self.count_publishers(self.resolve_topic_name("recorder_progress"))
-            >= self.recorders.expected
-            and self.census.paired_present(self.get_publishers_info_by_topic(self.force_topic))
+    def _missing_peers(self) -> list[str]:
+        """(lockstep start) What the run still waits for, in words; empty when all is there."""
+        counts = (
+            (
+                "sensors subscribers",
+                self.sensors_pub.get_subscription_count(),
+                self.values["sensors_subscribers"],
+            ),
+            (
+                "state subscribers",
+                self.state_pub.get_subscription_count(),
+                self.values["state_subscribers"],
+            ),
+            ("force publishers", self.count_publishers(self.force_topic), 1),
+            ("recorders", self.count_publishers(self.recorder_topic), self.recorders.expected),
+        )
+        missing = [f"{what} {have} of {wanted}" for what, have, wanted in counts if have < wanted]
+        if not self.census.paired_present(self.get_publishers_info_by_topic(self.force_topic)):
+            missing.append(f"paired_driver {self.values['paired_driver']}")
+        return missing
+
+    def _report_waiting(self, now: float) -> None:
+        """(lockstep start) Say what the run waits for, 5 s after start and then every
+        30 s: a substitute that never matches is named, not waited for in silence."""
+        if now < self._next_wait_report:
+            return
+        self._next_wait_report = now + 30.0
+        self.get_logger().info(
+            f"waiting {now - self.start_wall:.0f} s to start: " + ", ".join(self._missing_peers())
         )
 
     def _force_publishers_settled(self, now: float) -> bool:
@@ -153,7 +179,7 @@ class RigSimNode(Node):
             return
         now = time.monotonic()
         if not self.started:
-            if self._peers_present() and self._force_publishers_settled(now):
+            if not self._missing_peers() and self._force_publishers_settled(now):
                 refusal = self._pair_driver()
                 if refusal:
                     self._fail(refusal)
@@ -164,8 +190,11 @@ class RigSimNode(Node):
                 self._publish_step()
             elif now - self.start_wall > self.values["startup_timeout_s"]:
                 self._fail(
-                    f"no damper_ctrl/current_driver after {self.values['startup_timeout_s']} s"
+                    f"not started after {self.values['startup_timeout_s']} s: missing "
+                    + (", ".join(self._missing_peers()) or "a settled set of force publishers")
                 )
+            elif self._missing_peers():
+                self._report_waiting(now)
             return
         waited = now - self.last_progress_wall
         # The first answer also covers the peers' warm-up (imports, JIT-compiled kernels).

@@ -228,7 +228,10 @@ def test_a_second_force_publisher_at_start_refuses_a_lockstep_run(tmp_path, ros_
     from roller_rig_msgs.msg import DamperForce
 
     intruder = watcher.node.create_publisher(DamperForce, "/rig/damper_force", 10)
-    loop = LoopProcesses(tmp_path, ros_env, overrides={"rig_sim": {"diagnostics_period_s": 0.2}})
+    # max_steps: a run started by mistake ends at once (exit 0) instead of never
+    loop = LoopProcesses(
+        tmp_path, ros_env, overrides={"rig_sim": {"diagnostics_period_s": 0.2, "max_steps": 200}}
+    )
     log = tmp_path / "rig_sim.log"
     try:
         loop.start("damper_ctrl", "current_driver")
@@ -251,8 +254,8 @@ def test_a_second_force_publisher_at_start_refuses_a_lockstep_run(tmp_path, ros_
     finally:
         loop.stop()
         watcher.node.destroy_publisher(intruder)
+        print(log.read_text() if log.exists() else "(no rig_sim log)")  # also on a timeout
     text = log.read_text()
-    print(text)
     assert code == 1
     assert "refusing to start" in text and "paired_driver names none" in text
     assert f"GID {endpoint_gid(ours)}" in text

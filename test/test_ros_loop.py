@@ -507,3 +507,4 @@ def test_lockstep_without_peers_ends_with_an_error_not_a_hang(tmp_path, ros_env,
     assert code == 1
     status = watcher.latest_status("rig_sim: loop")
     assert status is not None and status.level == b"\x02" and "10.0 s" in status.message
+    assert "force publishers 0 of 1" in status.message, status.message  # says what it missed

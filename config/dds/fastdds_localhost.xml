@@ -14,7 +14,13 @@
       allowed on the loopback interface only (interfaces/allowlist, Fast DDS >= 2.14, the
       successor of interfaceWhiteList); no builtin transports;
     - discovery: no multicast; unicast announcements to 127.0.0.1 for participant ids
-      0..31 (maxInitialPeersRange 32, rmw's LOCALHOST value: one participant per process).
+      0..31 (maxInitialPeersRange 32, rmw's LOCALHOST value: one participant per process);
+    - participant announcements every 0.25 s instead of Fast DDS's 3 s (leaseAnnouncement;
+      the lease stays 20 s). Measured: a new participant found one already running after
+      0.12 s or, when the first exchange missed, only at its next periodic announcement,
+      2.0-2.6 s later (3 of 8 tries); with 0.25 s, 0.12-0.37 s (10 tries). A lock-step
+      rig_sim that pairs with the force publishers it sees (rig_sim_node.PAIRING_SETTLE_S)
+      had paired with the wrong one while the driver was still undiscovered (issue 15).
   Processes that are not roller_rig's (ros2 CLI) see it through the environment file's
   FASTRTPS_DEFAULT_PROFILES_FILE; rmw then adds its own transports beside these.
   Never applied over a profile the user set, nor under SUBNET (the lab network).
@@ -52,6 +58,12 @@
               </udpv4>
             </locator>
           </metatrafficUnicastLocatorList>
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>250000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
           <initialPeersList>
             <locator>
               <udpv4>
