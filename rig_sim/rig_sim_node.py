@@ -22,7 +22,6 @@ import time
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from roller_rig_msgs.msg import DamperForce, RecorderProgress, RigSensors, RigState
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -212,36 +211,34 @@ class RigSimNode(Node):
             self.sensors_pub.publish(self._sensors_msg)  # ask again: peers answer repeats
 
     def _on_force_bytes(self, serialized: bytes) -> None:
-        """A force as bytes. A foreign one is counted without loop_lock (the run id never
-        changes during a run), so a flood of them cannot hold the stepping thread up."""
-        identity = ros.loop_message_identity(serialized)
-        if identity is None or identity[0] != self.station.run_id:
-            self.station.reject_foreign_run(None if identity is None else identity[0])
+        """A force as bytes, read without deserialising. A foreign one is counted without
+        loop_lock (the run id never changes during a run), so a flood of them cannot hold
+        the stepping thread up; the rest is checked content first, then sequence."""
+        fields = ros.damper_force_fields(serialized)
+        if fields is None or fields[0] != self.station.run_id:
+            self.station.reject_foreign_run(None if fields is None else fields[0])
             return
+        run_id, answers_step_index, force, watchdog_active = fields
         with self.loop_lock:
-            if not self.finished.done() and self.station.screen(*identity):
-                self._on_force(deserialize_message(serialized, DamperForce))
-
-    def _on_force(self, msg: DamperForce) -> None:
-        if self.finished.done():
-            return
-        now = time.monotonic()
-        advanced = self.station.on_force(
-            msg.answers_step_index,
-            msg.force,
-            now,
-            run_id=msg.run_id,
-            watchdog_active=msg.watchdog_active,
-        )
-        if advanced:
-            self.last_progress_wall = now
-            if self.station.divergence is not None:
-                self._fail(self._divergence_text())
+            if self.finished.done():
                 return
-            if self.recorders.allows(self.station.step_index):
-                self._after_step()
-            else:
-                self._publish_pending = True
+            now = time.monotonic()
+            advanced = self.station.on_force(
+                answers_step_index, force, now, run_id=run_id, watchdog_active=watchdog_active
+            )
+            if advanced:
+                self._after_force_step(now)
+
+    def _after_force_step(self, now: float) -> None:
+        """(lockstep, lock held) A force advanced the rig: publish, or hold for recorders."""
+        self.last_progress_wall = now
+        if self.station.divergence is not None:
+            self._fail(self._divergence_text())
+            return
+        if self.recorders.allows(self.station.step_index):
+            self._after_step()
+        else:
+            self._publish_pending = True
 
     def _on_recorder_progress(self, msg: RecorderProgress) -> None:
         """lockstep: a recorder acknowledged a step; publish a step held for it."""

@@ -113,19 +113,6 @@ class RigStation:
         self.counters.accepted += 1
         return force
 
-    def screen(self, run_id: int | None, answers_step_index: int) -> bool:
-        """Whether a force with this identity (read from its bytes) is worth decoding: a
-        foreign, stale or future one is counted here, so a flood of them costs an integer
-        compare each instead of a deserialisation (issue 15, item 6)."""
-        if run_id != self.run_id:
-            self.reject_foreign_run(run_id)
-            return False
-        out_of_sequence = self._sequence_rejection(answers_step_index)
-        if out_of_sequence is not None:
-            self.counters.reject(out_of_sequence)
-            return False
-        return True
-
     def _sequence_rejection(self, answers_step_index: int) -> RejectedInput | None:
         """A stale or future answer's rejection, None for one in sequence."""
         k = self.simulator.step_index

@@ -22,6 +22,8 @@ import json
 import struct
 from dataclasses import dataclass, field
 
+import numpy as np
+
 # The loop's message types and the field naming the step each message belongs to.
 LOOP_STEP_FIELDS = {
     "roller_rig_msgs/msg/RigSensors": "step_index",
@@ -44,21 +46,72 @@ def loop_step_of_cdr(data: bytes) -> tuple[int, int]:
     that is what lets it keep up with a 1 kHz loop. ValueError for an encapsulation this
     does not know or a message too short to hold the fields (the caller deserializes).
     """
+    order, _align, offset = _run_id_offset(data)
+    run_id, step = struct.unpack_from(order + "QQ", data, _BODY + offset)
+    return run_id, step
+
+
+_BODY = 4  # offsets align relative to the end of the encapsulation header
+
+
+def _run_id_offset(data: bytes) -> tuple[str, int, int]:
+    """(byte order, largest alignment, offset of run_id from the body) of a loop message."""
     if len(data) < 16:
         raise ValueError(f"{len(data)} bytes: too short for a loop message")
     kind = (data[0] << 8) | data[1]
     if kind not in _ENCAPSULATIONS:
         raise ValueError(f"CDR encapsulation 0x{kind:04x} not handled")
     order, max_align = _ENCAPSULATIONS[kind]
-    body = 4  # offsets align relative to the end of the encapsulation header
-    (name_length,) = struct.unpack_from(order + "I", data, body + 8)  # header.frame_id
+    (name_length,) = struct.unpack_from(order + "I", data, _BODY + 8)  # header.frame_id
     offset = 12 + name_length
-    align = min(8, max_align)
-    offset += -offset % align
-    if body + offset + 16 > len(data):
+    offset += -offset % min(8, max_align)
+    if _BODY + offset + 16 > len(data):
         raise ValueError(f"{len(data)} bytes: too short for run_id and step")
-    run_id, step = struct.unpack_from(order + "QQ", data, body + offset)
-    return run_id, step
+    return order, max_align, offset
+
+
+def damper_force_of_cdr(data: bytes) -> tuple[int, int, np.ndarray, bool]:
+    """(run_id, answers_step_index, force [N], watchdog_active) of a serialized
+    DamperForce (msgs/msg/DamperForce.msg: header, run_id, answers_step_index, string[]
+    damper_names, float64[] force, float64[] coil_current, bool watchdog_active), read
+    from its CDR bytes (test_loop_rules checks it against rclpy's serializer): rig_sim
+    checks a force's content and sequence without deserialising it, so a flood of bad
+    forces costs microseconds each (issue 15, item 6). ValueError if the bytes do not
+    hold such a message."""
+    order, max_align, offset = _run_id_offset(data)
+    run_id, step = struct.unpack_from(order + "QQ", data, _BODY + offset)
+    position = _after_string_sequence(data, order, offset + 16)  # damper_names
+    force, position = _float64_sequence(data, order, max_align, position)
+    _coil, position = _float64_sequence(data, order, max_align, position)
+    if _BODY + position >= len(data):
+        raise ValueError(f"{len(data)} bytes: too short for watchdog_active")
+    return run_id, step, force, bool(data[_BODY + position])
+
+
+def _after_string_sequence(data: bytes, order: str, position: int) -> int:
+    """The position after a string[] at ``position`` (from the body)."""
+    position += -position % 4
+    (count,) = struct.unpack_from(order + "I", data, _BODY + position)
+    position += 4
+    for _ in range(count):
+        position += -position % 4
+        (length,) = struct.unpack_from(order + "I", data, _BODY + position)
+        position += 4 + length  # the length counts the terminating NUL
+    return position
+
+
+def _float64_sequence(data: bytes, order: str, max_align: int, position: int):
+    """A float64[] at ``position`` (from the body) and the position after it."""
+    position += -position % 4
+    (count,) = struct.unpack_from(order + "I", data, _BODY + position)
+    position += 4
+    if count:  # an empty sequence is not aligned (measured on the Jazzy typesupport)
+        position += -position % min(8, max_align)
+    end = position + 8 * count
+    if _BODY + end > len(data):
+        raise ValueError(f"{len(data)} bytes: too short for {count} float64")
+    values = np.frombuffer(data, dtype=order + "f8", count=count, offset=_BODY + position)
+    return values.astype(np.float64), end  # a native-order copy: the bytes are not kept
 
 
 @dataclass

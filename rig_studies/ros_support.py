@@ -159,6 +159,18 @@ def loop_message_identity(serialized: bytes) -> tuple[int, int] | None:
         return None
 
 
+def damper_force_fields(serialized: bytes) -> tuple[int, int, np.ndarray, bool] | None:
+    """(run_id, answers_step_index, force [N], watchdog_active) of a serialized DamperForce
+    read from its CDR bytes (rig_studies.recording.damper_force_of_cdr), None if the bytes
+    are no such message: rig_sim checks a force without deserialising it."""
+    from rig_studies.recording import damper_force_of_cdr
+
+    try:
+        return damper_force_of_cdr(serialized)
+    except (ValueError, struct_error):
+        return None
+
+
 def to_float_array(values: np.ndarray) -> array.array:
     """numpy → the array.array rosidl stores float64[] fields in (fast path, no per-item check)."""
     return array.array("d", np.ascontiguousarray(values, dtype=float).tobytes())

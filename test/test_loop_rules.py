@@ -118,20 +118,27 @@ def test_the_rig_takes_only_forces_of_its_run_within_the_force_limit():
     assert rig.on_force(0, np.full(4, 999.0), run_id=RUN) and rig.step_index == 1
 
 
-@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_a_force_is_screened_by_its_identity_before_it_is_decoded(mode):
-    """Item 6: a flood of foreign, stale or future forces is counted from the identity
-    read off the bytes; only an answer in sequence is worth deserialising."""
-    rig = _rig(mode=mode, run_id=RUN)
-    rig.on_force(0, np.zeros(4), run_id=RUN)
-    if mode == "realtime":
-        rig.tick(0.0)  # steps with the held answer of step 0
-    assert rig.step_index == 1
-    assert not rig.screen(OTHER, 1) and not rig.screen(None, 1)
-    assert not rig.screen(RUN, 0) and not rig.screen(RUN, 2)
-    assert rig.screen(RUN, 1)
-    counted = rig.counters.rejected
-    assert (counted["foreign_run"], counted["stale"], counted["future"]) == (2, 1, 1)
+@pytest.mark.parametrize("frame_id", ["", "x", "rig_frame"])
+@pytest.mark.parametrize("names", [[], ["front_left"], ["a", "bc", "def", "ghij"]])
+@pytest.mark.parametrize("coil", [[], [0.25, 1.5, 0.0, 2.0]])
+def test_a_force_is_read_from_its_bytes_as_rclpy_serialises_it(frame_id, names, coil):
+    """rig_sim checks forces from the CDR bytes (issue 15, item 6): every field it reads
+    must equal what rclpy's own serializer wrote, whatever the lengths before it."""
+    from rclpy.serialization import serialize_message
+    from roller_rig_msgs.msg import DamperForce
+
+    from rig_studies.ros_support import damper_force_fields
+
+    for force, watchdog in (([], True), ([1.5, -2e4, float("nan"), 7.0], False)):
+        message = DamperForce(
+            run_id=2**63 + 5, answers_step_index=77, damper_names=names, force=force,
+            coil_current=coil, watchdog_active=watchdog,
+        )  # fmt: skip
+        message.header.frame_id = frame_id
+        run_id, step, read, active = damper_force_fields(serialize_message(message))
+        assert (run_id, step, active) == (2**63 + 5, 77, watchdog)
+        np.testing.assert_array_equal(read, np.array(force, dtype=float))
+    assert damper_force_fields(b"\x00\x01\x00\x00" + bytes(8)) is None  # too short
 
 
 def _diverging_parameters() -> dict:

@@ -330,9 +330,9 @@ def test_a_flood_of_stale_and_foreign_forces_is_rejected_and_counted_while_the_l
     of the same loop that publishes nothing is the control. Asserted: the flood is
     rejected and counted, the paired driver's forces keep being taken, the state stays
     sound. The fail-safe entries and accepted forces of both are printed, not asserted.
-    With the identity screen, an idle machine took 80-102 % of the control's real forces
-    under a 5-6 kHz flood (64-78 % before), but the fail-safe still went on 0-2 times in
-    3 s (control 0), so item 6 is only partly met; see docs/reliability.md."""
+    Reading forces from their bytes, an idle machine took 69-89 % of the control's real
+    forces under a 6 kHz flood (64-78 % before), but the fail-safe still went on about
+    twice in 3 s (control 0-1), so item 6 is not met; see docs/reliability.md."""
     from roller_rig_msgs.msg import DamperForce
 
     from rig_studies.ros_support import LOOP_QOS
