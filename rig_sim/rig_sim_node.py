@@ -444,6 +444,8 @@ class RigSimNode(Node):
             "speed_kmh": f"{station.simulator.speed_mps * 3.6:.3f}",
             "fail_safe_active": station.fail_safe_active,
             "fail_safe_entries": station.fail_safe_entries,
+            "longest_driver_silence_ms": round(station.longest_driver_silence_s * 1e3, 1),
+            "longest_answer_lag_steps": station.longest_answer_lag_steps,
             "deadline_misses": schedule.misses if schedule else 0,
             "skipped_periods": schedule.skipped if schedule else 0,
             "worst_lateness_ms": f"{schedule.worst_lateness_s * 1e3 if schedule else 0.0:.3f}",

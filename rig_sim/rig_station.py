@@ -79,6 +79,9 @@ class RigStation:
         self._held_force = np.zeros(self.n_dampers)
         self._held_index = -1
         self._last_force_time_s = 0.0
+        self._answered = False  # realtime: a first force was taken (silences count after it)
+        self.longest_driver_silence_s = 0.0  # realtime: longest gap between taken forces
+        self.longest_answer_lag_steps = 0  # realtime: rig step - answered step, largest taken
         self.reading: SensorReading = simulator.sensors()
         self._last_finite_position = self._positions()
 
@@ -155,6 +158,12 @@ class RigStation:
             self._advance(force)
             return True
         self._held_force, self._held_index = force, answers_step_index
+        if self._answered:  # where a fail-safe entry comes from: late answers or none
+            silence = now_s - self._last_force_time_s
+            self.longest_driver_silence_s = max(self.longest_driver_silence_s, silence)
+        lag = self.simulator.step_index - answers_step_index
+        self.longest_answer_lag_steps = max(self.longest_answer_lag_steps, lag)
+        self._answered = True
         self._last_force_time_s = now_s
         if self.fail_safe_active:
             self.fail_safe_active = False

@@ -141,6 +141,19 @@ def test_a_force_is_read_from_its_bytes_as_rclpy_serialises_it(frame_id, names, 
     assert damper_force_fields(b"\x00\x01\x00\x00" + bytes(8)) is None  # too short
 
 
+def test_a_realtime_rig_reports_its_longest_driver_silence_and_answer_lag():
+    """Where a fail-safe entry comes from (issue 15, item 6): answers that came late
+    (lag) or none for a while (silence); the wait for the first answer is not a silence."""
+    rig = _rig(mode="realtime", run_id=RUN)
+    rig.start_clock(0.0)
+    for k in range(5):
+        rig.tick(0.001 * k)
+    assert rig.on_force(2, np.zeros(4), 10.0, run_id=RUN) is False  # 10 s start-up: not one
+    assert (rig.longest_driver_silence_s, rig.longest_answer_lag_steps) == (0.0, 3)
+    rig.on_force(3, np.zeros(4), 10.03, run_id=RUN)
+    assert rig.longest_driver_silence_s == pytest.approx(0.03)
+
+
 def _diverging_parameters() -> dict:
     values = node_parameters(
         config_dir() / "rig.yaml",

@@ -370,7 +370,12 @@ def test_a_flood_of_stale_and_foreign_forces_is_rejected_and_counted_while_the_l
         watcher.spin_until(lambda: len(watcher.diagnostics) > seen + 3, 30, "diagnostics")
         after = Watcher.values(watcher.latest_status("rig_sim: loop"))
         keys = ("fail_safe_entries", "force_rejected_total", "force_accepted")
-        return {"sent": sent[0], **{k: int(after[k]) - int(before[k]) for k in keys}}
+        since_start = ("longest_driver_silence_ms", "longest_answer_lag_steps")  # maxima
+        return {
+            "sent": sent[0],
+            **{k: int(after[k]) - int(before[k]) for k in keys},
+            **{k: float(after[k]) for k in since_start},
+        }
 
     try:
         loop.wait_ready(watcher)
