@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import array
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -381,7 +382,11 @@ def excitation_from_text(text: str):
         raise ValueError(f"excitation={text!r}: {error}") from None
 
 
+@functools.lru_cache(maxsize=64)
 def _check_excitation(text: str) -> None:
+    """Raise ValueError unless ``text`` builds an excitation. A text that built once is
+    not built again (a random track takes ~50 ms): a study building many runs of one
+    excitation paid for it twice per run. (A file edited after that is read at build.)"""
     excitation_from_text(text)
 
 

@@ -408,11 +408,11 @@ class SurrogateStudy:
     wall_time_s: float = 0.0
 
 
-def _time_point(item: tuple) -> dict:
-    from rig_studies.reliability import run_time_domain
+def _time_points(chunk: list[tuple]) -> list[dict]:
+    """A chunk of design points run together in the batched kernel (same scenario)."""
+    from rig_studies.reliability import run_time_domain_many
 
-    params, scenario = item
-    return run_time_domain(params, scenario)
+    return run_time_domain_many([params for params, _scenario in chunk], chunk[0][1])
 
 
 # seed 002 Table 1: W_low at 250 km/h and conicity 0.03, A_high at 400 km/h and 0.52
@@ -481,7 +481,7 @@ def time_domain_indices(
     by k-fold Q² when ``surrogate="auto"``) → Sobol indices on the surrogate.
     ``log_output`` fits (and decomposes the variance of) ln(index): a hunting index that
     jumps by an order of magnitude between stable and hunting runs is smoother in log."""
-    from rig_studies.campaign import execute
+    from rig_studies.campaign import execute_batched
 
     ranges = dict(TABLE2 if ranges is None else ranges)
     if scenario is None:
@@ -496,8 +496,8 @@ def time_domain_indices(
     U = qmc.LatinHypercube(len(keys), seed=seed).random(n_train)
     X = lo + U * (hi - lo)
     items = [(dict(zip(keys, map(float, row), strict=True)), scenario) for row in X]
-    outs = execute(
-        _time_point,
+    outs = execute_batched(
+        _time_points,
         items,
         scheduler=scheduler,
         max_workers=max_workers,

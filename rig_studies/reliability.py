@@ -253,6 +253,13 @@ def _mc_item(item: tuple) -> dict[str, float]:
     return fn(dict(zip(keys, (float(x) for x in row), strict=True)), context)
 
 
+def _mc_batch(chunk: list[tuple]) -> list[dict[str, float]]:
+    """A contiguous chunk of samples evaluated by one call of the batched response."""
+    fn_many, keys, _row, context = chunk[0]
+    sets = [dict(zip(keys, (float(x) for x in row), strict=True)) for _f, _k, row, _c in chunk]
+    return fn_many(sets, context)
+
+
 def monte_carlo(
     fn: Callable[[dict[str, float], Any], dict[str, float]],
     nominal: Mapping[str, float],
@@ -265,24 +272,25 @@ def monte_carlo(
     scheduler=None,
     max_workers: int | None = None,
     progress: bool = False,
+    fn_many: Callable[[list[dict[str, float]], Any], list[dict[str, float]]] | None = None,
 ) -> MonteCarloResult:
     """Draw ``n`` parameter sets (:func:`sample_parameters`) and evaluate
     ``fn(parameters, context) -> {metric: value}`` on each through the campaign runner.
-    ``fn`` must be a module-level (picklable) function."""
-    from rig_studies.campaign import execute
+    ``fn_many(list of parameters, context)``, if given, evaluates a chunk at once (the
+    batched kernel) and must give what ``fn`` gives for each. Both must be module-level
+    (picklable) functions."""
+    from rig_studies.campaign import execute, execute_batched
 
     keys = list(nominal)
     samples = sample_parameters(nominal, n, rel_std=rel_std, bounds=bounds, seed=seed)
     t0 = time.perf_counter()
-    items = [(fn, keys, row, context) for row in samples]
-    outputs = execute(
-        _mc_item,
-        items,
-        scheduler=scheduler,
-        max_workers=max_workers,
-        progress=progress,
-        description="monte carlo",
-    )
+    run = dict(scheduler=scheduler, max_workers=max_workers, progress=progress)
+    if fn_many is None:
+        items = [(fn, keys, row, context) for row in samples]
+        outputs = execute(_mc_item, items, description="monte carlo", **run)
+    else:
+        items = [(fn_many, keys, row, context) for row in samples]
+        outputs = execute_batched(_mc_batch, items, description="monte carlo", **run)
     wall = time.perf_counter() - t0
     if scheduler is not None:
         executor = "dask"
@@ -358,12 +366,35 @@ def _safe(fn: Callable[[], float]) -> float:
 
 def run_time_domain(parameters: Mapping[str, float], scenario: Scenario) -> dict[str, float]:
     """One hardware-loop run of ``scenario`` with ``parameters`` and its indices (module doc)."""
-    from rig_sim.rig_station import bogie_mass_kg
-    from rig_sim.stability import critical_speed
-    from rig_sim.vehicle import build_model, load_vehicle
-    from rig_studies import metrics
-    from rig_studies.direct import DirectLoop, loop_parameters
     from rig_studies.ensemble import run_direct
+
+    loop, vehicle = _time_domain_loop(parameters, scenario)
+    n_steps = _time_domain_steps(loop, scenario)
+    return _time_domain_indices(run_direct(loop, n_steps).arrays(), vehicle, scenario, loop)
+
+
+def run_time_domain_many(
+    parameter_sets: Sequence[Mapping[str, float]], scenario: Scenario
+) -> list[dict[str, float]]:
+    """:func:`run_time_domain` of each parameter set, the runs advanced together in the
+    batched kernel (ensemble.run_direct_many): the same indices, bit for bit, at the
+    ensemble's rate (issue 18, item 1)."""
+    from rig_studies.ensemble import parsed_once, run_direct_many
+
+    with parsed_once():
+        built = [_time_domain_loop(p, scenario) for p in parameter_sets]
+    loops = [loop for loop, _vehicle in built]
+    runs = run_direct_many(loops, [_time_domain_steps(loop, scenario) for loop in loops])
+    return [
+        _time_domain_indices(recording.arrays(), vehicle, scenario, loop)
+        for (recording, _wall), (loop, vehicle) in zip(runs, built, strict=True)
+    ]
+
+
+def _time_domain_loop(parameters: Mapping[str, float], scenario: Scenario):
+    """The fresh DirectLoop of one run and its vehicle (sampled parameters applied)."""
+    from rig_sim.vehicle import load_vehicle
+    from rig_studies.direct import DirectLoop, loop_parameters
 
     overrides = dict(scenario.overrides)
     overrides.update(parameters)
@@ -393,9 +424,22 @@ def run_time_domain(parameters: Mapping[str, float], scenario: Scenario) -> dict
         )
     finally:
         os.unlink(path)
+    return loop, vehicle
+
+
+def _time_domain_steps(loop, scenario: Scenario) -> int:
+    return int(round(scenario.duration_s * (1.0 / loop.period_s)))
+
+
+def _time_domain_indices(rec: dict, vehicle, scenario: Scenario, loop) -> dict[str, float]:
+    """The indices of one run's recorded arrays (module doc)."""
+    from rig_sim.rig_station import bogie_mass_kg
+    from rig_sim.stability import critical_speed
+    from rig_sim.vehicle import build_model
+    from rig_studies import metrics
+
     fs = 1.0 / loop.period_s
-    n_steps = int(round(scenario.duration_s * fs))
-    rec = run_direct(loop, n_steps).arrays()
+    n_steps = _time_domain_steps(loop, scenario)
     n0 = min(int(round(scenario.discard_s * fs)), n_steps - 16)
     bogie = rec["bogie_frame_lateral_accel"][n0:]
     car = rec["carbody_lateral_accel"][n0:]
@@ -459,6 +503,10 @@ def _time_domain_response(parameters, scenario):
     return run_time_domain(parameters, scenario)
 
 
+def _time_domain_response_many(parameter_sets, scenario):
+    return run_time_domain_many(parameter_sets, scenario)
+
+
 def default_parameters(vehicle: str = "high_speed_train") -> dict[str, float]:
     """Nominal values of every non-zero suspension stiffness and damping of a vehicle."""
     from rig_sim.vehicle import load_vehicle
@@ -485,8 +533,9 @@ def run_reliability(
     nominal = default_parameters(scenario.vehicle)
     if keys is not None:
         nominal = {k: nominal[k] for k in keys}
+    fn_many = None
     if response == "time":
-        fn, ctx = _time_domain_response, scenario
+        fn, fn_many, ctx = _time_domain_response, _time_domain_response_many, scenario
     elif response == "linear":
         fn = linear_critical_speed_response
         ctx = (scenario.vehicle, scenario.speed_kmh, dict(scenario.overrides))
@@ -502,6 +551,7 @@ def run_reliability(
         scheduler=scheduler,
         max_workers=max_workers,
         progress=progress,
+        fn_many=fn_many,
     )
     res.settings = {"scenario": scenario.as_dict(), "response": response}
     return res

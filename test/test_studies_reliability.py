@@ -180,3 +180,17 @@ def test_cli_bad_override_is_an_error(tmp_path, capsys):
 def test_time_domain_monte_carlo_small():
     res = rl.run_reliability(rl.Scenario(duration_s=1.5, discard_s=0.2), 8, seed=1)
     assert res.n == 8 and len(res.exceedances()) == 4
+
+
+def test_the_batched_monte_carlo_equals_one_run_at_a_time():
+    """Issue 18, item 1: the time-domain Monte Carlo on the batched kernel gives exactly
+    what one run at a time gives, for the same samples (incl. a hunting-prone draw)."""
+    sc = rl.Scenario(duration_s=0.4, discard_s=0.1, speed_kmh=300.0, linear_critical_speed=False)
+    nominal = {k: v for k, v in rl.default_parameters().items() if "lateral" in k}
+    one = rl.monte_carlo(rl._time_domain_response, nominal, 5, context=sc, seed=2, max_workers=1)
+    batched = rl.monte_carlo(
+        rl._time_domain_response, nominal, 5, context=sc, seed=2, max_workers=1,
+        fn_many=rl._time_domain_response_many,
+    )  # fmt: skip
+    assert batched.outputs == one.outputs
+    assert len({o["peak_bogie_accel_mps2"] for o in one.outputs}) == 5  # five distinct runs
