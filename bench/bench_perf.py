@@ -18,7 +18,10 @@ Figures
    bare ``numpy.linalg.eigvals`` of the same, pre-assembled matrices (the LAPACK floor);
 4. damper control period: four dampers + current driver + controller through the public
    classes (µs), baseline the old numpy damper bank period alone;
-5. first-call JIT cost: import + compile with an empty numba cache, and with the cache.
+5. first-call JIT cost: import + compile with an empty numba cache, and with the cache;
+6. the Monte Carlo study as ``rigctl uncertainty --response time`` runs it (256 runs x
+   10 s: build, run, indices, linear critical speed of each sample), batched on all
+   cores, baseline the same samples one run at a time in one process.
 
 Usage: python bench/bench_perf.py [--quick] [--json FILE]
 """
@@ -144,6 +147,31 @@ def ensemble_throughput(n_runs: int, seconds: float, repeats: int) -> dict[str, 
     }
 
 
+def monte_carlo_study_rate(n_runs: int, seconds: float) -> dict[str, float]:
+    """Simulated seconds per wall second of ``rigctl uncertainty --response time``'s code
+    path (reliability.monte_carlo with the time-domain response: build, run, indices and
+    linear critical speed of each sample): batched on every core, against one run at a
+    time in this process, the same samples (issue 18, item 1)."""
+    from rig_studies import reliability as rl
+
+    cores = len(os.sched_getaffinity(0))
+    scenario = rl.Scenario(duration_s=seconds, discard_s=min(0.5, seconds / 4))
+    nominal = rl.default_parameters(scenario.vehicle)
+
+    def rate(**how) -> float:
+        t0 = time.perf_counter()
+        rl.monte_carlo(rl._time_domain_response, nominal, n_runs, context=scenario, **how)
+        return n_runs * seconds / (time.perf_counter() - t0)
+
+    rate(max_workers=1, fn_many=rl._time_domain_response_many)  # compiled loops loaded
+    return {
+        "mc_study_batched": rate(max_workers=cores, fn_many=rl._time_domain_response_many),
+        "mc_study_one_at_a_time": rate(max_workers=1),
+        "mc_study_runs": n_runs,
+        "mc_study_seconds": seconds,
+    }
+
+
 def eigen_rate(n_speeds: int, repeats: int) -> dict[str, float]:
     from rig_sim.stability import least_damping_ratio
     from rig_sim.vehicle import build_model, load_vehicle
@@ -220,6 +248,7 @@ def measure(quick: bool = False) -> dict[str, float]:
     res.update(direct_rtf(1000 if quick else 3000, reps))
     res.update(step_rtf(1000 if quick else 3000, reps))
     res.update(ensemble_throughput(16 if quick else 64, 0.5 if quick else 10.0, 1 if quick else 3))
+    res.update(monte_carlo_study_rate(16 if quick else 256, 0.5 if quick else 10.0))
     res.update(eigen_rate(200, reps))
     res.update(damper_cost(2000 if quick else 5000, reps))
     res["load_average"] = os.getloadavg()[0]
@@ -244,6 +273,10 @@ def rows(r: dict[str, float]) -> list[tuple[str, str, str]]:
          f"{r['ensemble_cpu']:.0f}", "estimate for an idle machine"),
         ("same, in one process (batches of 16 runs)", f"{r['ensemble_1proc']:.0f}",
          f"{r['ensemble_unbatched']:.0f} one run at a time"),
+        (f"Monte Carlo {int(r['mc_study_runs'])} runs x {r['mc_study_seconds']:g} s through "
+         f"rigctl uncertainty's code path, all {c} cores [sim-s/wall-s]",
+         f"{r['mc_study_batched']:.0f}",
+         f"{r['mc_study_one_at_a_time']:.0f} one run at a time; target 5x it and 1000"),
         ("critical-speed sweep, eigen-solves per second", f"{r['eig_per_s']:.0f}",
          f"{r['bare_eig_per_s']:.0f} bare numpy eigvals"),
         ("damper control period, 4 dampers + driver + controller [us]",
