@@ -39,14 +39,14 @@
     strategy: hybrid                   # skyhook | groundhook | hybrid | passive_off | passive_on | constant
     variant: on_off                    # on_off | continuous
     alpha: 0.2                         # hybrid weight (seed 000: 0.2)
-    skyhook_damping_ns_per_m: 150000.0
-    groundhook_damping_ns_per_m: 150000.0
+    skyhook_damping_ns_per_m: 150000.0     # assumed: on_off uses only its ratio to groundhook's (equal: alpha alone sets the sign); continuous clips the demand at max_current_a [N·s/m]
+    groundhook_damping_ns_per_m: 150000.0  # assumed: equal to skyhook's (see there) [N·s/m]
     constant_current_a: 0.0            # current of the constant mode [A]
     max_current_a: 1.5                 # [A]
     damper: railway_secondary_lateral  # model for the force-to-current inverse
     control_period_s: 0.001            # [s], as rig_sim
     estimator_cutoff_hz: 0.1           # velocity-estimator high-pass cut-off [Hz]
-    n_dampers: 4
+    n_dampers: 4                       # the vehicle's MR dampers: must equal rig_sim's (it logs the count)
     run_switch_silence_s: 1.0          # assumed: 5x the 200 ms lock-step re-send, so a live run is never dropped [s]
     max_step_ahead: 1000               # assumed: 1 s at 1 kHz, beyond any real gap between readings [steps]
     cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any
@@ -61,7 +61,7 @@
     watchdog_timeout_s: 0.02           # no command for this long -> 0 A [s]
     control_period_s: 0.001            # [s], as rig_sim
     damper_substeps: 0                 # 0: the damper file's default
-    n_dampers: 4
+    n_dampers: 4                       # the vehicle's MR dampers: must equal rig_sim's (it logs the count)
     run_switch_silence_s: 1.0          # assumed: 5x the 200 ms lock-step re-send, so a live run is never dropped [s]
     max_step_ahead: 1000               # assumed: 1 s at 1 kHz, beyond any real gap between readings [steps]
     cpu_affinity: ""                   # CPUs of the process, taskset syntax; "": any
