@@ -123,8 +123,9 @@ class RigSimNode(Node):
         self.values[name] = value
 
     # ------------------------------------------------------------------ lockstep
-    def _missing_peers(self) -> list[str]:
-        """(lockstep start) What the run still waits for, in words; empty when all is there."""
+    def _missing_peers(self, force_publishers: list) -> list[str]:
+        """(lockstep start) What the run still waits for, in words; empty when all is there.
+        ``force_publishers``: the graph's publishers of /rig/damper_force."""
         counts = (
             (
                 "sensors subscribers",
@@ -136,41 +137,36 @@ class RigSimNode(Node):
                 self.state_pub.get_subscription_count(),
                 self.values["state_subscribers"],
             ),
-            ("force publishers", self.count_publishers(self.force_topic), 1),
+            ("force publishers", len(force_publishers), 1),
             ("recorders", self.count_publishers(self.recorder_topic), self.recorders.expected),
         )
         missing = [f"{what} {have} of {wanted}" for what, have, wanted in counts if have < wanted]
-        if not self.census.paired_present(self.get_publishers_info_by_topic(self.force_topic)):
+        if not self.census.paired_present(force_publishers):
             missing.append(f"paired_driver {self.values['paired_driver']}")
         return missing
 
-    def _report_waiting(self, now: float) -> None:
+    def _report_waiting(self, now: float, missing: list[str]) -> None:
         """(lockstep start) Say what the run waits for, 5 s after start and then every
         30 s: a substitute that never matches is named, not waited for in silence."""
         if now < self._next_wait_report:
             return
         self._next_wait_report = now + 30.0
         self.get_logger().info(
-            f"waiting {now - self.start_wall:.0f} s to start: " + ", ".join(self._missing_peers())
+            f"waiting {now - self.start_wall:.0f} s to start: " + ", ".join(missing)
         )
 
-    def _force_publishers_settled(self, now: float) -> bool:
+    def _force_publishers_settled(self, force_publishers: list, now: float) -> bool:
         """(lockstep start) The set of force publishers has not changed for
         PAIRING_SETTLE_S: discovery reports participants one by one, and pairing with the
         first one seen would miss a second one that refuses the run."""
-        gids = tuple(
-            sorted(
-                str(info.endpoint_gid)
-                for info in self.get_publishers_info_by_topic(self.force_topic)
-            )
-        )
+        gids = tuple(sorted(str(info.endpoint_gid) for info in force_publishers))
         if gids != self._force_gids:
             self._force_gids, self._force_gids_since = gids, now
         return now - self._force_gids_since >= PAIRING_SETTLE_S
 
-    def _pair_driver(self) -> str:
+    def _pair_driver(self, force_publishers: list) -> str:
         """(lockstep start) '' if the force publishers allow a run, else why not."""
-        self.census.update(self.get_publishers_info_by_topic(self.force_topic))
+        self.census.update(force_publishers)
         return self.census.refusal()
 
     def _lockstep_supervisor(self) -> None:
@@ -178,8 +174,11 @@ class RigSimNode(Node):
             return
         now = time.monotonic()
         if not self.started:
-            if not self._missing_peers() and self._force_publishers_settled(now):
-                refusal = self._pair_driver()
+            force_publishers = self.get_publishers_info_by_topic(self.force_topic)
+            missing = self._missing_peers(force_publishers)
+            settled = self._force_publishers_settled(force_publishers, now)
+            if not missing and settled:
+                refusal = self._pair_driver(force_publishers)
                 if refusal:
                     self._fail(refusal)
                     return
@@ -190,10 +189,10 @@ class RigSimNode(Node):
             elif now - self.start_wall > self.values["startup_timeout_s"]:
                 self._fail(
                     f"not started after {self.values['startup_timeout_s']} s: missing "
-                    + (", ".join(self._missing_peers()) or "a settled set of force publishers")
+                    + (", ".join(missing) or "a settled set of force publishers")
                 )
-            elif self._missing_peers():
-                self._report_waiting(now)
+            elif missing:
+                self._report_waiting(now, missing)
             return
         waited = now - self.last_progress_wall
         # The first answer also covers the peers' warm-up (imports, JIT-compiled kernels).

@@ -108,27 +108,21 @@ class RigStation:
                     "out_of_range",
                     f"force {largest:.6g} N exceeds max_damper_force_n {self.max_force_n:g} N",
                 )
-            out_of_sequence = self._sequence_rejection(answers_step_index)
-            if out_of_sequence is not None:
-                raise out_of_sequence
+            k = self.simulator.step_index
+            if answers_step_index < (k if self.lockstep else self._held_index + 1):
+                raise RejectedInput(
+                    "stale", f"force answers step {answers_step_index}, the rig is at step {k}"
+                )
+            if answers_step_index > k:
+                raise RejectedInput(
+                    "future",
+                    f"force answers step {answers_step_index}, the rig is only at step {k}",
+                )
         except RejectedInput as error:
             self.counters.reject(error)
             return None
         self.counters.accepted += 1
         return force
-
-    def _sequence_rejection(self, answers_step_index: int) -> RejectedInput | None:
-        """A stale or future answer's rejection, None for one in sequence."""
-        k = self.simulator.step_index
-        if answers_step_index < (k if self.lockstep else self._held_index + 1):
-            return RejectedInput(
-                "stale", f"force answers step {answers_step_index}, the rig is at step {k}"
-            )
-        if answers_step_index > k:
-            return RejectedInput(
-                "future", f"force answers step {answers_step_index}, the rig is only at step {k}"
-            )
-        return None
 
     def reject_foreign_run(self, run_id: int | None) -> None:
         """Count a force that names another run (None: not a loop message at all)."""

@@ -147,18 +147,6 @@ def on_set_validator(
     return callback
 
 
-def loop_message_identity(serialized: bytes) -> tuple[int, int] | None:
-    """(run_id, step index) of a serialized loop message read from its CDR bytes without
-    deserialising (rig_studies.recording.loop_step_of_cdr): a foreign message costs a
-    struct unpack, not the arrays' conversion. None if the bytes are not such a message."""
-    from rig_studies.recording import loop_step_of_cdr
-
-    try:
-        return loop_step_of_cdr(serialized)
-    except (ValueError, struct_error):
-        return None
-
-
 def damper_force_fields(serialized: bytes) -> tuple[int, int, np.ndarray, bool] | None:
     """(run_id, answers_step_index, force [N], watchdog_active) of a serialized DamperForce
     read from its CDR bytes (rig_studies.recording.damper_force_of_cdr), None if the bytes

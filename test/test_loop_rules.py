@@ -203,7 +203,7 @@ def test_the_run_id_is_read_from_the_serialized_force_without_deserialising(fram
     from rclpy.serialization import serialize_message
     from roller_rig_msgs.msg import DamperForce, RigSensors
 
-    from rig_studies.ros_support import loop_message_identity
+    from rig_studies.recording import loop_step_of_cdr
 
     for message in (
         DamperForce(run_id=2**63 + 5, answers_step_index=77, force=[1.0] * 4),
@@ -211,6 +211,7 @@ def test_the_run_id_is_read_from_the_serialized_force_without_deserialising(fram
     ):
         message.header.frame_id = frame_id
         step = getattr(message, "answers_step_index", None) or message.step_index
-        assert loop_message_identity(serialize_message(message)) == (message.run_id, step)
-    assert loop_message_identity(b"\x00\x01\x00\x00") is None
-    assert loop_message_identity(b"\x12\x34" + bytes(40)) is None
+        assert loop_step_of_cdr(serialize_message(message)) == (message.run_id, step)
+    for not_a_loop_message in (b"\x00\x01\x00\x00", b"\x12\x34" + bytes(40)):
+        with pytest.raises(ValueError):
+            loop_step_of_cdr(not_a_loop_message)
