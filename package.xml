@@ -25,6 +25,10 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- the compiled kernels: numba JIT, and llvmlite to load the C batch kernels
+       (rig_sim/core/native.py) -->
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-llvmlite</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
@@ -35,9 +39,12 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>ruff</test_depend>
+  <!-- the layer contract (.importlinter, docs/architecture.md) -->
+  <test_depend>python3-import-linter-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -17,15 +17,27 @@ setup(
     version="0.1.0",
     packages=find_packages(
         include=[
+            "rig_common",
+            "rig_common.*",
             "rig_sim",
             "rig_sim.*",
             "damper_ctrl",
             "damper_ctrl.*",
+            "rig_loop",
+            "rig_loop.*",
+            "rig_ros_common",
+            "rig_ros_common.*",
+            "rig_ros",
+            "rig_ros.*",
             "rig_studies",
             "rig_studies.*",
+            "rig_cli",
+            "rig_cli.*",
         ]
     ),
-    package_data={"rig_sim": ["batch_kernels.c"]},  # compiled on first use (rig_sim/native.py)
+    package_data={
+        "rig_sim.core": ["batch_kernels.c"]
+    },  # compiled on first use (rig_sim/core/native.py)
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -45,11 +57,11 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "rig_sim = rig_sim.rig_sim_node:main",
-            "damper_ctrl = damper_ctrl.controller_node:main",
-            "current_driver = damper_ctrl.driver_node:main",
-            "rig_bringup = rig_studies.bringup:main",
-            "rigctl = rig_studies.cli:main",
+            "rig_sim = rig_sim.node:main",
+            "damper_ctrl = damper_ctrl.nodes.controller_node:main",
+            "current_driver = damper_ctrl.nodes.driver_node:main",
+            "rig_bringup = rig_ros.bringup:main",
+            "rigctl = rig_cli.main:main",
         ],
     },
 )

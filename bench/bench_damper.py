@@ -20,9 +20,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from damper_ctrl.control_laws import SemiActiveController  # noqa: E402
-from damper_ctrl.driver import CurrentDriver  # noqa: E402
-from damper_ctrl.mr_damper import MRDamperBank, harmonic_loops, load_damper  # noqa: E402
+from damper_ctrl.core.control_laws import SemiActiveController  # noqa: E402
+from damper_ctrl.core.driver import CurrentDriver  # noqa: E402
+from damper_ctrl.core.mr_damper import MRDamperBank, harmonic_loops, load_damper  # noqa: E402
 
 
 def period_cost_us(

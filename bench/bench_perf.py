@@ -52,8 +52,9 @@ def _median(fn, repeats: int) -> float:
 
 
 def direct_rtf(n_steps: int, repeats: int) -> dict[str, float]:
-    from rig_studies.direct import DirectLoop, loop_parameters
-    from rig_studies.ensemble import run_direct
+    from rig_loop.composition import loop_parameters
+    from rig_loop.direct import DirectLoop
+    from rig_loop.ensemble import run_direct
 
     def station_path(clock=time.perf_counter) -> float:
         loop = DirectLoop(loop_parameters(overrides=DEFAULT_RUN))
@@ -80,8 +81,8 @@ def direct_rtf(n_steps: int, repeats: int) -> dict[str, float]:
 def step_rtf(n_steps: int, repeats: int) -> dict[str, float]:
     """Compiled simulator step vs the old numpy step, same model, same forces (step only)."""
     from bench.reference_numpy import NumpyRK4
-    from rig_sim.simulator import RigSimulator
-    from rig_sim.vehicle import load_vehicle
+    from rig_sim.core.simulator import RigSimulator
+    from rig_sim.core.vehicle import load_vehicle
 
     forces = np.random.default_rng(0).normal(0.0, 2000.0, (n_steps, 4))
 
@@ -111,8 +112,9 @@ def ensemble_throughput(n_runs: int, seconds: float, repeats: int) -> dict[str, 
     """Simulated seconds per wall second of a Monte Carlo batch (``run_ensemble``): in one
     process and on all cores, end to end (building the runs and, on all cores, starting the
     pool included); baseline the same runs one at a time (``fused_run``) in one process."""
-    from rig_studies.direct import DirectLoop, loop_parameters
-    from rig_studies.ensemble import fused_run, monte_carlo_sets, parsed_once, run_ensemble
+    from rig_loop.composition import loop_parameters
+    from rig_loop.direct import DirectLoop
+    from rig_loop.ensemble import fused_run, monte_carlo_sets, parsed_once, run_ensemble
 
     sets = monte_carlo_sets(n_runs, seed=1)
     n_steps = round(seconds / 1e-3)
@@ -173,8 +175,8 @@ def monte_carlo_study_rate(n_runs: int, seconds: float) -> dict[str, float]:
 
 
 def eigen_rate(n_speeds: int, repeats: int) -> dict[str, float]:
-    from rig_sim.stability import least_damping_ratio
-    from rig_sim.vehicle import build_model, load_vehicle
+    from rig_sim.core.stability import least_damping_ratio
+    from rig_sim.core.vehicle import build_model, load_vehicle
 
     speeds = np.linspace(5.0, 250.0, n_speeds)
 
@@ -199,7 +201,7 @@ def eigen_rate(n_speeds: int, repeats: int) -> dict[str, float]:
 def damper_cost(periods: int, repeats: int) -> dict[str, float]:
     from bench.bench_damper import period_cost_us
     from bench.reference_numpy import NumpyLargeScaleBank
-    from damper_ctrl.mr_damper import MRDamperBank, load_damper
+    from damper_ctrl.core.mr_damper import MRDamperBank, load_damper
 
     params = load_damper("railway_secondary_lateral")
     t = np.arange(periods) * 1e-3
@@ -224,7 +226,7 @@ def jit_cost() -> dict[str, float]:
     """Wall time of import + first run in a fresh interpreter: empty cache, then cached."""
     code = (
         "import time; t = time.perf_counter()\n"
-        "from rig_studies.ensemble import run_one\n"
+        "from rig_loop.ensemble import run_one\n"
         "run_one(None, 2)\n"
         "print(time.perf_counter() - t)\n"
     )

@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from rig_sim.simulator import RigSimulator
-from rig_sim.stability import critical_speeds, track_modes
-from rig_sim.vehicle import build_model, load_vehicle
+from rig_sim.core.simulator import RigSimulator
+from rig_sim.core.stability import critical_speeds, track_modes
+from rig_sim.core.vehicle import build_model, load_vehicle
 
 
 def real_time_factor(

@@ -32,9 +32,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from rig_sim.resources import config_dir
-from rig_studies.bringup import node_parameters, write_parameter_file
-from rig_studies.ros_domains import release_domain_id, reserve_domain_id
+from rig_common.resources import config_dir
+from rig_loop.composition import node_parameters
+from rig_ros.bringup import write_parameter_file
+from rig_ros.ros_domains import release_domain_id, reserve_domain_id
 
 NODES = ("rig_sim", "damper_ctrl", "current_driver")
 
@@ -161,12 +162,12 @@ def pacing_floor(rate_hz: float, duration_s: float, priority: int, cpus: str = "
     process)."""
     code = (
         "import os, sys, time\n"
-        "from rig_sim.parameter_spec import parse_cpu_list\n"
+        "from rig_common.parameter_spec import parse_cpu_list\n"
         f"cpus = parse_cpu_list({cpus!r})\n"
         "if cpus:\n"
         "    os.sched_setaffinity(0, cpus)\n"
-        "from rig_sim.rig_station import RealtimeSchedule\n"
-        "from rig_sim.rig_sim_node import realtime_scheduling\n"
+        "from rig_sim.core.rig_station import RealtimeSchedule\n"
+        "from rig_sim.node import realtime_scheduling\n"
         f"print(realtime_scheduling({priority}))\n"
         f"period, n = {1.0 / rate_hz!r}, {int(duration_s * rate_hz)}\n"
         "start = time.monotonic()\n"

@@ -1,11 +1,11 @@
 """The pre-optimisation pure-numpy implementation, kept as the reference and the baseline.
 
-This is the RK4 control period of ``rig_sim.simulator.RigSimulator`` and the large-scale
-Bouc-Wen period of ``damper_ctrl.mr_damper.MRDamperBank`` exactly as they were before the
+This is the RK4 control period of ``rig_sim.core.simulator.RigSimulator`` and the large-scale
+Bouc-Wen period of ``damper_ctrl.core.mr_damper.MRDamperBank`` exactly as they were before the
 compiled kernels (commit 3822029 and earlier): dense BLAS products and numpy ufuncs on
 arrays of a few dozen numbers. It runs on the same model matrices as the simulator
 (``sim._mats``: dense ``Aa``, ``Wz``, ``Uz``, ``Eq``, ``Bg``), so the only difference to the
-compiled path is the implementation. Used by ``test/test_fast_path.py`` (reference
+compiled path is the implementation. Used by ``test/unit/test_fast_path.py`` (reference
 trajectories) and by ``bench/bench_perf.py`` (baseline timings). Not used by the product.
 """
 

@@ -25,7 +25,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.task import Future
 from roller_rig_msgs import msg as rig_msgs
 
-from rig_studies import ros_support as ros
+from rig_ros_common import ros_support as ros
 
 
 def _sample(type_name: str):
@@ -53,8 +53,8 @@ def _start_paced(node, publisher, outgoing, args, finished) -> None:
         return
 
     def run() -> None:
-        from rig_sim.rig_sim_node import realtime_scheduling
-        from rig_sim.rig_station import RealtimeSchedule
+        from rig_sim.core.rig_station import RealtimeSchedule
+        from rig_sim.node import realtime_scheduling
 
         sys.setswitchinterval(2e-4)
         gc.freeze()

@@ -1,1 +1,2 @@
-"""MR damper, current driver and semi-active control laws."""
+"""The damper side: MR dampers, current driver and control laws (damper_ctrl.core) and
+their ROS nodes (damper_ctrl.nodes)."""

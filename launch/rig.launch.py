@@ -28,9 +28,12 @@ from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
-
-NODES = ("rig_sim", "damper_ctrl", "current_driver")
-SENSOR_READERS = ("damper_ctrl", "current_driver")  # as rig_studies.bringup
+from rig_loop.composition import (
+    NODES,
+    SENSOR_READERS,
+    STARTUP_EXCITATION,
+    sensors_subscribers,
+)
 
 
 def _switched_on(name: str, context) -> bool:
@@ -38,15 +41,16 @@ def _switched_on(name: str, context) -> bool:
 
 
 def _sensors_subscribers(context) -> int | None:
-    """rig_sim's lock-step wait (rig_studies.bringup.sensors_subscribers): the argument if
+    """rig_sim's lock-step wait (rig_loop.composition.sensors_subscribers): the argument if
     given; else, with a reader left out, the started readers plus a substitute for each
     left out; None (the parameter file's value) when all are started."""
     given = LaunchConfiguration("sensors_subscribers").perform(context)
     if given:
         return int(given)
-    if all(_switched_on(node, context) for node in SENSOR_READERS):
+    started = tuple(node for node in NODES if _switched_on(node, context))
+    if all(node in started for node in SENSOR_READERS):
         return None
-    return len(SENSOR_READERS)
+    return sensors_subscribers(started)
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -84,7 +88,7 @@ def generate_launch_description() -> LaunchDescription:
             ),
             DeclareLaunchArgument(
                 "excitation",
-                default_value="startup_sinusoid",
+                default_value=STARTUP_EXCITATION,
                 description="roller excitation (config/excitation/ name, file or inline "
                 "mapping); the default is small and moves every signal; none: a still rig",
             ),

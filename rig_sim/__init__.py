@@ -1,1 +1,1 @@
-"""Vehicle-on-rollers physics core: lateral multibody model, contact, stability, time domain."""
+"""The rig emulator: its physics core (rig_sim.core) and its ROS node (rig_sim.node)."""

@@ -1,1 +1,2 @@
-"""What composes both cores: campaign runner, metrics, reports, studies and the rigctl CLI."""
+"""The studies built on the loop: campaigns, sensitivity, reliability, bifurcation, the
+seed checks and the report."""

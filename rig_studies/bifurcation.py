@@ -9,7 +9,7 @@ the wheelset lateral displacement is read over the last ``tail_s`` seconds (the
 largest of the wheelsets). Because each speed starts from the same disturbance, the
 runs are independent and run in parallel (:func:`rig_studies.campaign.execute`); the
 diagram is then read from the highest speed down and the nonlinear critical speed is
-where the amplitude falls below 0.5 mm (:func:`rig_studies.metrics.nonlinear_critical_speed`).
+where the amplitude falls below 0.5 mm (:func:`rig_common.metrics.nonlinear_critical_speed`).
 
 Linear counterpart: the MR damper at a constant current replaced by its energy-
 equivalent viscous coefficient (``equivalent_viscous_damping``, the "viscous" model),
@@ -28,18 +28,19 @@ from typing import Any
 
 import numpy as np
 
-from damper_ctrl.mr_damper import (
+from damper_ctrl.core.mr_damper import (
     MRDamperParams,
     equivalent_viscous_damping,
     harmonic_loops,
     load_damper,
 )
-from rig_sim.stability import critical_speeds, least_damping_ratio
-from rig_sim.vehicle import build_model, load_vehicle
+from rig_common.metrics import limit_cycle_amplitude, nonlinear_critical_speed, unstable_windows
+from rig_loop.composition import loop_parameters
+from rig_loop.direct import DirectLoop, Recording
+from rig_loop.ensemble import run_direct_many
+from rig_sim.core.stability import critical_speeds, least_damping_ratio
+from rig_sim.core.vehicle import build_model, load_vehicle
 from rig_studies.campaign import Controller, execute_batched
-from rig_studies.direct import DirectLoop, Recording, loop_parameters
-from rig_studies.ensemble import run_direct_many
-from rig_studies.metrics import limit_cycle_amplitude, nonlinear_critical_speed, unstable_windows
 
 THRESHOLD_M = 0.5e-3  # seed 002 §4.2
 DAMPER = "railway_secondary_lateral"

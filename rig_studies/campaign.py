@@ -21,13 +21,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rig_sim.config_errors import ConfigError, load_yaml, unknown_key
-from rig_sim.resources import config_dir, resolve_config
-from rig_sim.rig_station import bogie_mass_kg
-from rig_sim.vehicle import load_vehicle
-from rig_studies.direct import NODES, DirectLoop, Recording, loop_parameters
-from rig_studies.ensemble import BATCH_RUNS, run_direct, run_direct_many
-from rig_studies.metrics import (
+from rig_common.config_errors import ConfigError, load_yaml, unknown_key
+from rig_common.metrics import (
     G0_MPS2,
     en14363_limit_mps2,
     en14363_simplified,
@@ -36,6 +31,12 @@ from rig_studies.metrics import (
     sperling_index,
     uic518_carbody_accel,
 )
+from rig_common.resources import config_dir, resolve_config
+from rig_loop.composition import NODES, loop_parameters
+from rig_loop.direct import DirectLoop, Recording
+from rig_loop.ensemble import BATCH_RUNS, run_direct, run_direct_many
+from rig_sim.core.rig_station import bogie_mass_kg
+from rig_sim.core.vehicle import load_vehicle
 
 # ---------------------------------------------------------------------------
 # Generic parallel map
@@ -478,7 +479,7 @@ def run_recording(
 ) -> Recording:
     """One run, direct mode or (``ros``) through the real three-node loop in lock-step."""
     if ros:
-        from rig_studies.ros_runner import run_lockstep  # lazy: rclpy only on this path
+        from rig_ros.ros_runner import run_lockstep  # lazy: rclpy only on this path
 
         return run_lockstep(parameters, n_steps, mcap_path=mcap_path)
     return run_direct(DirectLoop(parameters), n_steps)
@@ -490,7 +491,7 @@ def ros_available() -> str | None:
         import rclpy  # noqa: F401
         from roller_rig_msgs.msg import RigState  # noqa: F401
 
-        import rig_studies.ros_runner  # noqa: F401
+        import rig_ros.ros_runner  # noqa: F401
     except Exception as error:  # noqa: BLE001 - any import failure means "no ROS here"
         return f"{type(error).__name__}: {error}"
     return None

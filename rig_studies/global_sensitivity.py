@@ -34,6 +34,12 @@ import numpy as np
 from scipy import optimize, stats
 from scipy.stats import qmc
 
+from rig_sim.core.stability import critical_speed
+from rig_sim.core.vehicle import load_vehicle
+from rig_studies.campaign import execute, execute_batched
+from rig_studies.reliability import Scenario, run_time_domain_many
+from rig_studies.sensitivity import short_name
+
 KMH = 3.6
 
 # seed 002 Table 2: sampling ranges of the suspension parameters (SI)
@@ -201,7 +207,6 @@ def sobol_indices_of(
 
 
 def _critical_speed_point(item: tuple) -> float:
-    from rig_sim.stability import critical_speed
 
     vehicle, keys, row, v_max = item
     vc = critical_speed(
@@ -223,8 +228,6 @@ def critical_speed_indices(
 ) -> SobolResult:
     """Sobol indices of the overall linear critical speed (km/h) over ``ranges``
     (default seed 002 Table 2); n·(d + 2) eigenvalue searches through the campaign runner."""
-    from rig_sim.vehicle import load_vehicle
-    from rig_studies.campaign import execute
 
     ranges = dict(TABLE2 if ranges is None else ranges)
     veh = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle
@@ -410,7 +413,6 @@ class SurrogateStudy:
 
 def _time_points(chunk: list[tuple]) -> list[dict]:
     """A chunk of design points run together in the batched kernel (same scenario)."""
-    from rig_studies.reliability import run_time_domain_many
 
     return run_time_domain_many([params for params, _scenario in chunk], chunk[0][1])
 
@@ -422,7 +424,6 @@ def default_time_scenarios(
     overrides: Mapping[str, float] | None = None,
 ):
     """Scenarios of seed 002 Table 1 on the rig and the metric each one reads."""
-    from rig_studies.reliability import Scenario
 
     def fixed(conicity):
         o = dict(overrides or {})
@@ -481,7 +482,6 @@ def time_domain_indices(
     by k-fold Q² when ``surrogate="auto"``) → Sobol indices on the surrogate.
     ``log_output`` fits (and decomposes the variance of) ln(index): a hunting index that
     jumps by an order of magnitude between stable and hunting runs is smoother in log."""
-    from rig_studies.campaign import execute_batched
 
     ranges = dict(TABLE2 if ranges is None else ranges)
     if scenario is None:
@@ -542,8 +542,6 @@ def plot_indices(results: Sequence[SobolResult], path, title: str = "") -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rig_studies.sensitivity import short_name
-
     fig, axes = plt.subplots(1, len(results), figsize=(5.5 * len(results), 4.3), squeeze=False)
     for ax, r in zip(axes[0], results, strict=True):
         x = np.arange(len(r.names))
@@ -594,7 +592,6 @@ def plot_cv(study: SurrogateStudy, path) -> None:
 
 
 def sobol_table(r: SobolResult) -> list[str]:
-    from rig_studies.sensitivity import short_name
 
     lines = [
         f"**{r.output}** — mean {r.mean:.4g}, variance {r.variance:.4g}, base n = "

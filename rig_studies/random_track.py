@@ -18,11 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from rig_sim.vehicle import load_vehicle
+from rig_loop.direct import DirectLoop
+from rig_loop.ensemble import run_direct_many
+from rig_sim.core.vehicle import load_vehicle
 from rig_studies.bifurcation import MODES, mode_run
 from rig_studies.campaign import excitation_with_seed, execute_batched
-from rig_studies.direct import DirectLoop
-from rig_studies.ensemble import run_direct_many
 
 JUMP_MIN_RATIO = 2.0  # a jump at least doubles the statistic (criterion v2, docs §3)
 

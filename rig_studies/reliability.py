@@ -4,7 +4,7 @@ Suspension parameters are drawn independently from normal distributions with a
 standard deviation of 15 % of nominal (seed 003 §3.6), truncated at their physical
 bounds (default [0, ∞): a stiffness or damping cannot be negative; at 15 % the bound
 sits 6.7 σ below the mean, so the truncation removes ~1e-11 of the mass). Each sample
-is one time-domain run of the hardware loop (``rig_studies.direct.DirectLoop``) on the
+is one time-domain run of the hardware loop (``rig_loop.direct.DirectLoop``) on the
 rollers, through the campaign runner (``rig_studies.campaign.execute``: process pool,
 or Dask when a scheduler is given). Per run the indices of REFERENCE.md §3:
 
@@ -42,6 +42,17 @@ from typing import Any
 
 import numpy as np
 from scipy import stats
+
+from rig_common import metrics
+from rig_common.resources import resolve_config
+from rig_loop.composition import loop_parameters
+from rig_loop.direct import DirectLoop
+from rig_loop.ensemble import parsed_once, run_direct, run_direct_many
+from rig_sim.core.rig_station import bogie_mass_kg
+from rig_sim.core.stability import critical_speed
+from rig_sim.core.vehicle import build_model, load_vehicle
+from rig_studies.campaign import execute, execute_batched
+from rig_studies.sensitivity import short_name, suspension_keys
 
 KMH = 3.6
 DEFAULT_REL_STD = 0.15  # seed 003 §3.6
@@ -279,7 +290,6 @@ def monte_carlo(
     ``fn_many(list of parameters, context)``, if given, evaluates a chunk at once (the
     batched kernel) and must give what ``fn`` gives for each. Both must be module-level
     (picklable) functions."""
-    from rig_studies.campaign import execute, execute_batched
 
     keys = list(nominal)
     samples = sample_parameters(nominal, n, rel_std=rel_std, bounds=bounds, seed=seed)
@@ -343,9 +353,6 @@ def vehicle_yaml_with_overrides(vehicle: str, overrides: Mapping[str, float], pa
     the ``rig_sim`` ``vehicle`` parameter, which takes a file); validated by loading."""
     import yaml
 
-    from rig_sim.resources import resolve_config
-    from rig_sim.vehicle import load_vehicle
-
     src = resolve_config("vehicles", vehicle)
     data = yaml.safe_load(src.read_text())
     for key, value in overrides.items():
@@ -366,7 +373,6 @@ def _safe(fn: Callable[[], float]) -> float:
 
 def run_time_domain(parameters: Mapping[str, float], scenario: Scenario) -> dict[str, float]:
     """One hardware-loop run of ``scenario`` with ``parameters`` and its indices (module doc)."""
-    from rig_studies.ensemble import run_direct
 
     loop, vehicle = _time_domain_loop(parameters, scenario)
     n_steps = _time_domain_steps(loop, scenario)
@@ -379,7 +385,6 @@ def run_time_domain_many(
     """:func:`run_time_domain` of each parameter set, the runs advanced together in the
     batched kernel (ensemble.run_direct_many): the same indices, bit for bit, at the
     ensemble's rate (issue 18, item 1)."""
-    from rig_studies.ensemble import parsed_once, run_direct_many
 
     with parsed_once():
         built = [_time_domain_loop(p, scenario) for p in parameter_sets]
@@ -393,8 +398,6 @@ def run_time_domain_many(
 
 def _time_domain_loop(parameters: Mapping[str, float], scenario: Scenario):
     """The fresh DirectLoop of one run and its vehicle (sampled parameters applied)."""
-    from rig_sim.vehicle import load_vehicle
-    from rig_studies.direct import DirectLoop, loop_parameters
 
     overrides = dict(scenario.overrides)
     overrides.update(parameters)
@@ -433,10 +436,6 @@ def _time_domain_steps(loop, scenario: Scenario) -> int:
 
 def _time_domain_indices(rec: dict, vehicle, scenario: Scenario, loop) -> dict[str, float]:
     """The indices of one run's recorded arrays (module doc)."""
-    from rig_sim.rig_station import bogie_mass_kg
-    from rig_sim.stability import critical_speed
-    from rig_sim.vehicle import build_model
-    from rig_studies import metrics
 
     fs = 1.0 / loop.period_s
     n_steps = _time_domain_steps(loop, scenario)
@@ -487,8 +486,6 @@ def linear_critical_speed_response(
     """Cheap response for large N: linear critical speed (km/h) of the sampled vehicle and
     the 'linearly unstable at the operating speed' indicator. ``context`` = (vehicle,
     operating speed km/h[, fixed overrides])."""
-    from rig_sim.stability import critical_speed
-    from rig_sim.vehicle import load_vehicle
 
     vehicle, speed_kmh, *rest = context
     overrides = dict(rest[0]) if rest else {}
@@ -509,8 +506,6 @@ def _time_domain_response_many(parameter_sets, scenario):
 
 def default_parameters(vehicle: str = "high_speed_train") -> dict[str, float]:
     """Nominal values of every non-zero suspension stiffness and damping of a vehicle."""
-    from rig_sim.vehicle import load_vehicle
-    from rig_studies.sensitivity import suspension_keys
 
     v = load_vehicle(vehicle)
     return {k: v.get(k) for k in suspension_keys(v)}
@@ -648,7 +643,6 @@ def report_markdown(
     confidence: float = 0.95,
 ) -> str:
     """Markdown report: settings, per-metric statistics, exceedances with Wilson CIs."""
-    from rig_studies.sensitivity import short_name
 
     limits = LIMITS if limits is None else limits
     lines = ["# Monte Carlo uncertainty and reliability (seed 003)", ""]

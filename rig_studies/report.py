@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from rig_common.metrics import G0_MPS2
 from rig_studies.bifurcation import (
     MODES,
     SEED000_KMH,
@@ -25,7 +26,6 @@ from rig_studies.bifurcation import (
     damping_ratio_curves,
 )
 from rig_studies.campaign import CampaignResult, write_table
-from rig_studies.metrics import G0_MPS2
 from rig_studies.random_track import RandomTrackResult
 from rig_studies.seed000_evidence import Evidence
 

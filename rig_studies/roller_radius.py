@@ -21,8 +21,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from rig_sim.stability import critical_speeds
-from rig_sim.vehicle import build_model, load_vehicle
+from rig_sim.core.stability import critical_speeds
+from rig_sim.core.vehicle import build_model, load_vehicle
 
 KMH = 3.6
 VEHICLES = ("sun2013_15dof", "high_speed_train")

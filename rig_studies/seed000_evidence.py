@@ -3,7 +3,7 @@ speed against viscous Csy, sensitivity brackets of the assumed values, the prove
 every number, and the qualitative checks (PASS / FAIL-EXPLAINED / FAIL).
 
 All linear (eigenvalue) work here is cheap; the time-domain control runs of the checks
-live in :mod:`rig_studies.cli_demo`, which decides when a check needs one.
+live in :mod:`rig_cli.demo`, which decides when a check needs one.
 """
 
 from __future__ import annotations
@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_ctrl.mr_damper import MRDamperParams, large_scale_yield, load_damper
-from rig_sim.resources import resolve_config
-from rig_sim.stability import critical_speeds
-from rig_sim.vehicle import build_model, load_vehicle
+from damper_ctrl.core.mr_damper import MRDamperParams, large_scale_yield, load_damper
+from rig_common.resources import resolve_config
+from rig_sim.core.stability import critical_speeds
+from rig_sim.core.vehicle import build_model, load_vehicle
 from rig_studies.bifurcation import damper_describing_function
+from rig_studies.random_track import random_track_sweep
 
 KMH = 3.6
 CSY_SWEEP_NS_PER_M = tuple(float(c) for c in np.logspace(4, np.log10(5e5), 13))
@@ -318,7 +319,7 @@ def _brackets(vehicle: str, params: MRDamperParams, f_hz: float) -> list[tuple[s
 
 def control_settings(track, modes: Sequence[str], overrides: dict):
     """The random-track settings of a control run: ``track``'s, for ``modes``, with extra
-    node ``overrides`` (a ``rig_sim.vehicle`` override replaces the sweep's vehicle)."""
+    node ``overrides`` (a ``rig_sim.core.vehicle`` override replaces the sweep's vehicle)."""
     merged = {node: dict(v) for node, v in track.settings.overrides.items()}
     for node, values in overrides.items():
         merged.setdefault(node, {}).update(values)
@@ -330,7 +331,6 @@ def control_settings(track, modes: Sequence[str], overrides: dict):
 
 def _control_run(track, modes, overrides: dict, run: dict):
     """The random-track sweep again for ``modes`` with extra node ``overrides``."""
-    from rig_studies.random_track import random_track_sweep
 
     return random_track_sweep(control_settings(track, modes, overrides), **run)
 

@@ -41,6 +41,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rig_sim.core.excitation import SinusoidalExcitation
+from rig_sim.core.simulator import RigSimulator
+from rig_sim.core.vehicle import load_vehicle
+
 VEHICLE = "commuter_17dof"
 AMPLITUDE_M = 0.05  # seed 001 "0.05 m lateral sinusoidal track amplitude"
 OMEGA_RAD_S = 1.0  # seed 001 "1 rad/sec (0.159 Hz)"
@@ -151,9 +155,6 @@ def run_case(
     The leading wheelset meets the sinusoid at t = 0 (the vehicle at rest before), each
     following wheelset its position over the speed later, as on a track; contact linear.
     """
-    from rig_sim.excitation import SinusoidalExcitation
-    from rig_sim.simulator import RigSimulator
-    from rig_sim.vehicle import load_vehicle
 
     v = load_vehicle(vehicle, dict(overrides or {}))
     wavelength = speed_mps * 2.0 * math.pi / OMEGA_RAD_S

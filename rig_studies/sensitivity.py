@@ -5,7 +5,7 @@ critical speed per relative change of one suspension parameter. Three views, as 
 seed 000:
 
 - :func:`local_sensitivities` — S at the nominal vehicle (central difference
-  ``x·(1 ± rel_step)``, :func:`rig_sim.stability.sensitivity`);
+  ``x·(1 ± rel_step)``, :func:`rig_sim.core.stability.sensitivity`);
 - :func:`sweep_sensitivity` — Vc(x) and S(x) over a range spanning decades (seed 000
   Figs 10–13); S(x) = d ln Vc / d ln x by central differences on the log grid, which is
   Eq. 5.1 with Δx/x = Δ ln x between grid neighbours;
@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rig_sim.stability import critical_speed
-from rig_sim.vehicle import Vehicle, load_vehicle
+from rig_sim.core.stability import critical_speed
+from rig_sim.core.vehicle import Vehicle, load_vehicle
+from rig_studies.campaign import execute
 
 KMH = 3.6
 DEFAULT_V_MIN_MPS = 5.0
@@ -124,7 +125,7 @@ def local_sensitivities(
 ) -> dict[str, float]:
     """Eq. 5.1 at the nominal vehicle for each key (central difference x·(1 ± rel_step)).
 
-    Uses the nominal Vc for the relative change, as :func:`rig_sim.stability.sensitivity`.
+    Uses the nominal Vc for the relative change, as :func:`rig_sim.core.stability.sensitivity`.
     NaN when Vc leaves [v_min, v_max] at either step.
     """
     keys = list(keys) if keys is not None else suspension_keys(vehicle)
@@ -232,7 +233,6 @@ def run_local_study(
 ) -> LocalStudy:
     """Sweep every suspension parameter over decades around nominal, S at nominal and
     the mean |S| per sweep (seed 000 §5). One campaign item per parameter."""
-    from rig_studies.campaign import execute
 
     t0 = time.perf_counter()
     veh = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle

@@ -17,6 +17,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from rig_sim.core.simulator import RigSimulator
+from rig_sim.core.stability import critical_speeds
+from rig_sim.core.vehicle import build_model, load_vehicle
+
 LRV = "addis_ababa_lrv"
 KMH = 3.6
 _NO_PRIMARY_DAMPERS = {
@@ -139,8 +143,6 @@ class ControlRun:
 def lrv_critical_speed(
     overrides: Mapping[str, float] | None = None, vehicle: str = LRV, v_max_mps: float = 150.0
 ) -> ControlRun:
-    from rig_sim.stability import critical_speeds
-    from rig_sim.vehicle import build_model, load_vehicle
 
     v = load_vehicle(vehicle, dict(overrides or {}))
     r = critical_speeds(build_model(v, mr_dampers=False), 2.0, v_max_mps, n_grid=120)
@@ -167,7 +169,6 @@ def lrv_control_runs(vehicle: str = LRV) -> list[ControlRun]:
 def wheelset_on_frame_kmh(vehicle: str = LRV) -> float:
     """REFERENCE §2 closed form: one wheelset of ``vehicle`` on a fixed frame held by its
     two axle boxes' primary springs (k_y = 2 k_py, k_ψ = 2 k_px d²), no damping."""
-    from rig_sim.vehicle import load_vehicle
 
     v = load_vehicle(vehicle)
     m, inertia = v.get("wheelset.mass_kg"), v.get("wheelset.yaw_inertia_kgm2")
@@ -188,7 +189,6 @@ def wheelset_on_frame_kmh(vehicle: str = LRV) -> float:
 
 def lrv_damping_ratios(vehicle: str = LRV) -> dict[str, float]:
     """Single-mode damping ratios the T3.6 dampers give (ζ = c/(2√(k·m)), totals)."""
-    from rig_sim.vehicle import load_vehicle
 
     v = load_vehicle(vehicle)
     mc, mb = v.get("carbody.mass_kg"), v.get("bogie.mass_kg")
@@ -221,9 +221,6 @@ def lrv_hunting_amplitude_mm(
     after a 2 mm kick on an ideal track, nonlinear contact (creep saturation, flange).
     60 km/h is the speed seed 003 simulates (§3.5)."""
     import numpy as np
-
-    from rig_sim.simulator import RigSimulator
-    from rig_sim.vehicle import load_vehicle
 
     v = load_vehicle(vehicle, dict(overrides or {}))
     sim = RigSimulator(v, speed_mps=speed_kmh / KMH, mr_dampers=False, nonlinear_contact=True)

@@ -9,6 +9,8 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 echo "[test] ruff check + format check"
 ruff check . || exit 1
 ruff format --check . || { echo "[test] run 'ruff format .' to fix formatting"; exit 1; }
+echo "[test] layer contract (lint-imports, .importlinter)"
+PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}" lint-imports --no-cache || exit 1
 
 # Every DDS participant the tests start stays on loopback; test/conftest.py also
 # gives each test process its own ROS_DOMAIN_ID.
@@ -33,7 +35,7 @@ if [[ "${RIG_TEST_SLOW:-0}" == "1" ]]; then
   [[ $rc -eq 0 ]] || exit $rc
 fi
 if [[ "${RIG_TEST_SOAK:-0}" == "1" ]]; then
-  # the real-time memory soak (test/test_soak.py): RIG_SOAK_MINUTES simulated minutes
+  # the real-time memory soak (test/integration/test_soak.py): RIG_SOAK_MINUTES simulated minutes
   # (default 30); -rP prints its RSS table, RIG_SOAK_CSV keeps the curve
   echo "[test] pytest (soak, ${RIG_SOAK_MINUTES:-30} min in real time)"
   run_pytest -q -rP -m soak --run-soak "$@" || exit $?

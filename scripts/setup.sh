@@ -37,7 +37,7 @@ if not ((3, 10) <= sys.version_info[:2] <= (3, 13)):
 PY
 
 STEP="check for a C compiler"
-# not fatal: without one, ensembles run one run at a time (rig_sim/native.py)
+# not fatal: without one, ensembles run one run at a time (rig_sim/core/native.py)
 if ! command -v "${CC:-cc}" >/dev/null 2>&1 && ! command -v gcc >/dev/null 2>&1; then
   say "WARNING: no C compiler (cc/gcc): batched ensembles will run one run at a time; install gcc"
 fi
@@ -73,7 +73,8 @@ STEP="rewrite the ROS wheels' CMake include paths"
 STEP="build roller_rig and roller_rig_msgs with colcon"
 mkdir -p log
 src_hash="$(digest $(git ls-files -co --exclude-standard package.xml setup.py setup.cfg resource msgs \
-  rig_sim damper_ctrl rig_studies config launch 2>/dev/null | sort))-$req_hash"
+  rig_common rig_sim damper_ctrl rig_loop rig_ros_common rig_ros rig_studies rig_cli config launch \
+  2>/dev/null | sort))-$req_hash"
 if stamp_ok build "$src_hash" && [[ -f install/setup.bash ]]; then
   say "workspace build up to date (install/)"
 else
@@ -127,8 +128,8 @@ STEP="compile the kernels into the installed nodes' cache (warm start)"
 PYVER="$("$PY" -c 'import sys; print("python%d.%d" % sys.version_info[:2])')"
 SITE="$ROOT/install/roller_rig/lib/$PYVER/site-packages"
 warm_hash="$src_hash-$(digest scripts/warm_kernels.py)-${RIG_NATIVE_CACHE:-$HOME/.cache/roller_rig}"
-if stamp_ok warm "$warm_hash" && compgen -G "$SITE/rig_sim/__pycache__/kernels.*.nbi" >/dev/null \
-   && compgen -G "$SITE/damper_ctrl/__pycache__/kernels.*.nbi" >/dev/null; then
+if stamp_ok warm "$warm_hash" && compgen -G "$SITE/rig_sim/core/__pycache__/kernels.*.nbi" >/dev/null \
+   && compgen -G "$SITE/damper_ctrl/core/__pycache__/kernels.*.nbi" >/dev/null; then
   say "kernel cache up to date"
 else
   say "compiling the numba and C kernels for the installed nodes (first time: about a minute)"

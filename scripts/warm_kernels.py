@@ -11,7 +11,7 @@ that file's path and time stamp: the nodes run the copies colcon installed under
 the repository's (run it as ``python scripts/warm_kernels.py`` with the workspace sourced;
 the script's own folder, not the repository root, is then first on ``sys.path``). The C
 library goes to ``$RIG_NATIVE_CACHE`` (default ``~/.cache/roller_rig``), see
-:mod:`rig_sim.native`. Called by ``scripts/setup.sh`` after each colcon build; a re-run
+:mod:`rig_sim.core.native`. Called by ``scripts/setup.sh`` after each colcon build; a re-run
 with the caches in place only loads them (a few seconds).
 """
 
@@ -26,18 +26,19 @@ def main() -> int:
     install = Path(sys.argv[1]).resolve() if len(sys.argv) > 1 else None
     started = time.monotonic()
     # The nodes' kernels: each module compiles (or loads) its kernels when imported, with
-    # the argument types the nodes use (rig_sim.kernels.warm_up, damper_ctrl.kernels.warm_up).
+    # the argument types the nodes use (rig_sim.core.kernels.warm_up,
+    # damper_ctrl.core.kernels.warm_up).
     # Then anything compiled on a node's first steps (the stations the nodes compose, run
     # for a few steps: DirectLoop), and rigctl's fused direct runs and ensembles (numba loop
     # calling the C batch kernels: ensemble).
-    import damper_ctrl.kernels
-    import rig_sim.kernels
-    from rig_sim.resources import config_dir
-    from rig_studies import ensemble
-    from rig_studies.bringup import node_parameters
-    from rig_studies.direct import DirectLoop
+    import damper_ctrl.core.kernels
+    import rig_sim.core.kernels
+    from rig_common.resources import config_dir
+    from rig_loop import ensemble
+    from rig_loop.composition import node_parameters
+    from rig_loop.direct import DirectLoop
 
-    modules = (rig_sim.kernels, damper_ctrl.kernels, ensemble)
+    modules = (rig_sim.core.kernels, damper_ctrl.core.kernels, ensemble)
     if install is not None:
         for module in modules:
             if install not in Path(module.__file__).resolve().parents:

@@ -1,4 +1,5 @@
-"""Test-suite wiring: DDS isolation per test process, the ``slow`` and ``soak`` markers.
+"""Test-suite wiring: DDS isolation per test process, the ``slow`` and ``soak`` markers,
+and ``ros`` on every test under test/integration/.
 
 Every test process (the main one and each pytest-xdist worker) holds its own
 ROS_DOMAIN_ID, taken with an exclusive lock file so that concurrent test runs on
@@ -26,7 +27,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    from rig_studies.ros_domains import reserve_domain_id
+    from rig_ros.ros_domains import reserve_domain_id
 
     # 1-100; loops started by hand (rig_bringup, rigctl demo) take no lock but sit on the
     # environment file's per-user default, 215-232 (scripts/setup.sh), out of this range
@@ -36,7 +37,15 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+INTEGRATION = Path(__file__).resolve().parent / "integration"
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    # test/integration/ runs real nodes over real DDS: marked ros by directory, so
+    # -m "not ros" runs test/unit and test/studies without the ROS workspace
+    for item in items:
+        if INTEGRATION in Path(str(item.path)).resolve().parents:
+            item.add_marker(pytest.mark.ros)
     skips = {
         "slow": pytest.mark.skip(reason="slow study: run with --run-slow (CI does)"),
         "soak": pytest.mark.skip(reason="30-minute soak: run with --run-soak -m soak (CI does)"),

@@ -20,8 +20,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from roller_rig_msgs.msg import DamperCurrent, DamperForce, RigSensors, RigState
 
-from rig_sim.resources import config_dir
-from rig_studies.bringup import node_parameters, write_parameter_file
+from rig_common.resources import config_dir
+from rig_loop.composition import node_parameters
+from rig_ros.bringup import write_parameter_file
 
 NODES = ("rig_sim", "damper_ctrl", "current_driver")
 LIB = Path(get_package_prefix("roller_rig")) / "lib" / "roller_rig"
@@ -230,7 +231,7 @@ class Watcher:
 
 def direct_positions(values: dict, n_steps: int) -> np.ndarray:
     """The positions of ``n_steps`` steps of direct (no-ROS) mode with the loop's values."""
-    from rig_studies.direct import DirectLoop
+    from rig_loop.direct import DirectLoop
 
     params = {
         node: {k: v for k, v in p.items() if k != "use_sim_time"} for node, p in values.items()

@@ -1,0 +1,553 @@
+"""Vehicle configurations: YAML loader, validation, dotted-key overrides, model builder.
+
+A vehicle file (``config/vehicles/NAME.yaml``) has a ``topology`` block (counts and DOF
+sets) and numeric parameter groups (``carbody``, ``bogie``, ``wheelset``, ``primary``,
+``secondary``, ``contact``). Every numeric value is addressed by a dotted key such as
+``secondary.lateral_damping_ns_per_m``; :func:`parameter_keys` lists them for sweeps and
+sensitivity studies. Per-element conventions: primary values are per axle box, secondary
+spring values per bogie side, ``secondary.lateral_damping_ns_per_m`` per damper (two per
+bogie, left and right), yaw damper values per bogie side.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rig_common.config_errors import load_yaml
+from rig_common.resources import resolve_config
+from rig_sim.core.model import (
+    DEFAULT_NOMINAL_CONTACT_ANGLE_RAD,
+    DOF_KINDS,
+    GRAVITY_MPS2,
+    Body,
+    ContactElement,
+    DamperInput,
+    LateralModel,
+    MaxwellElement,
+    SuspensionElement,
+)
+
+REQUIRED = object()
+INF_OK = "inf_ok"
+
+# key -> (default or REQUIRED, flags); flags: "inf_ok" allows +inf; "zero_ok" allows 0.
+_SCHEMA: dict[str, tuple[Any, tuple[str, ...]]] = {
+    # carbody (needed when topology.carbody is true)
+    "carbody.mass_kg": (REQUIRED, ()),
+    "carbody.roll_inertia_kgm2": (REQUIRED, ()),
+    "carbody.yaw_inertia_kgm2": (REQUIRED, ()),
+    "carbody.cog_height_m": (REQUIRED, ()),
+    # bogie frames (needed when topology.bogies > 0)
+    "bogie.mass_kg": (REQUIRED, ()),
+    "bogie.roll_inertia_kgm2": (REQUIRED, ()),
+    "bogie.yaw_inertia_kgm2": (REQUIRED, ()),
+    "bogie.cog_height_m": (REQUIRED, ()),
+    "bogie.semi_wheelbase_m": (REQUIRED, ()),
+    "bogie.semi_spacing_m": (REQUIRED, ("zero_ok",)),
+    # wheelsets
+    "wheelset.mass_kg": (REQUIRED, ()),
+    "wheelset.yaw_inertia_kgm2": (REQUIRED, ()),
+    "wheelset.rolling_radius_m": (REQUIRED, ()),
+    "wheelset.semi_contact_distance_m": (REQUIRED, ()),
+    "wheelset.spacing_m": (0.0, ("zero_ok",)),  # only for wheelsets on a fixed frame
+    # primary suspension, per axle box
+    "primary.longitudinal_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
+    "primary.lateral_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
+    "primary.vertical_stiffness_n_per_m": (0.0, ("zero_ok",)),
+    "primary.longitudinal_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "primary.lateral_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "primary.vertical_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "primary.semi_lateral_spacing_m": (REQUIRED, ()),
+    "primary.height_m": (-1.0, ("zero_ok",)),  # default: wheelset axle height (rolling radius)
+    "primary.yaw_stiffness_nm_per_rad": (0.0, ("zero_ok",)),  # extra torsional, per wheelset
+    # secondary suspension (needed when topology.bogies > 0)
+    "secondary.longitudinal_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
+    "secondary.lateral_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
+    "secondary.vertical_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
+    "secondary.longitudinal_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "secondary.lateral_damping_ns_per_m": (REQUIRED, ("zero_ok",)),
+    "secondary.vertical_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "secondary.semi_lateral_spacing_m": (REQUIRED, ()),
+    "secondary.height_m": (REQUIRED, ()),
+    "secondary.lateral_damper_height_m": (-1.0, ("zero_ok",)),  # default secondary.height_m
+    "secondary.lateral_damper_semi_spacing_m": (-1.0, ("zero_ok",)),  # default semi_lateral
+    "secondary.anti_roll_stiffness_nm_per_rad": (0.0, ("zero_ok",)),
+    "secondary.yaw_damper_series_stiffness_n_per_m": (math.inf, (INF_OK,)),
+    "secondary.yaw_damper_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "secondary.yaw_damper_semi_spacing_m": (-1.0, ("zero_ok",)),  # default semi_lateral
+    # wheel–roller contact
+    "contact.conicity": (REQUIRED, ("zero_ok",)),
+    "contact.longitudinal_creep_n": (REQUIRED, ()),  # f11 per wheel
+    "contact.lateral_creep_n": (REQUIRED, ()),  # f22 per wheel
+    "contact.spin_creep_nm": (0.0, ("zero_ok",)),  # f23 per wheel
+    "contact.roller_radius_m": (math.inf, (INF_OK,)),
+    "contact.gravitational_stiffness_factor": (1.0, ("zero_ok",)),
+    # contact angle of the centred wheelset (roller-rig creepage and gravitational yaw
+    # terms, docs/physics.md §3.1); assumed 1:40 crown-apex contact, see model.py
+    "contact.nominal_contact_angle_rad": (DEFAULT_NOMINAL_CONTACT_ANGLE_RAD, ("zero_ok",)),
+    "contact.axle_load_n": (-1.0, ("zero_ok",)),  # default: from the masses
+    "contact.friction_coefficient": (0.35, ()),
+    "contact.flange_clearance_m": (0.008, ()),
+    "contact.flange_stiffness_n_per_m": (1.823e7, ("zero_ok",)),
+}
+_SENTINEL_KEYS = {
+    "primary.height_m",
+    "secondary.lateral_damper_height_m",
+    "secondary.lateral_damper_semi_spacing_m",
+    "secondary.yaw_damper_semi_spacing_m",
+    "contact.axle_load_n",
+}
+_DEFAULT_TOPOLOGY = {
+    "bogies": 2,
+    "wheelsets_per_bogie": 2,
+    "wheelsets": 1,  # used only when bogies == 0
+    "carbody": True,
+    "wheelset_dofs": ["lateral", "yaw"],
+    "bogie_dofs": ["lateral", "yaw", "roll"],
+    "carbody_dofs": ["lateral", "yaw", "roll"],
+}
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A validated vehicle: topology plus flat numeric parameters keyed by dotted name."""
+
+    name: str
+    topology: dict[str, Any]
+    params: dict[str, float]
+    source: str = ""
+    description: str = ""
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def get(self, key: str) -> float:
+        """Value of a numeric parameter (resolving defaults that depend on others)."""
+        if key not in self.params:
+            raise KeyError(f"unknown parameter {key!r}; known: {', '.join(self.params)}")
+        return _resolved(self.params, key)
+
+    def with_overrides(self, overrides: dict[str, float] | None) -> Vehicle:
+        """A copy with dotted-key overrides applied and validated."""
+        if not overrides:
+            return self
+        params = dict(self.params)
+        for key, value in overrides.items():
+            if key not in params:
+                raise ValueError(
+                    f"unknown parameter {key!r} (override for {self.name}); "
+                    f"known: {', '.join(sorted(params))}"
+                )
+            params[key] = _validate_number(key, value, _SCHEMA[key][1], f"override for {self.name}")
+        return Vehicle(self.name, self.topology, params, self.source, self.description, self.notes)
+
+
+def parameter_keys(vehicle: Vehicle | None = None) -> list[str]:
+    """Numeric parameter keys (dotted) usable in overrides, sweeps and sensitivity studies."""
+    if vehicle is None:
+        return sorted(_SCHEMA)
+    return sorted(vehicle.params)
+
+
+def load_vehicle(name_or_path: str, overrides: dict[str, float] | None = None) -> Vehicle:
+    """Load ``config/vehicles/NAME.yaml`` (or a path), validate, apply dotted overrides.
+
+    Raises ValueError naming the key and file for a missing, negative or non-numeric value.
+    """
+    path = resolve_config("vehicles", name_or_path)
+    data = _vehicle_mapping(path, seen=())
+    return vehicle_from_dict(data, source=str(path)).with_overrides(overrides)
+
+
+def _vehicle_mapping(path: Path | str, seen: tuple[str, ...]) -> dict[str, Any]:
+    """A vehicle file's mapping, with ``extends: BASE`` resolved: the base vehicle's
+    sections, updated key by key by this file's (e.g. the same car on tangent track)."""
+    data = load_yaml(path, "vehicle")
+    if not isinstance(data, dict) or "extends" not in data:
+        return data
+    base_name = data.pop("extends")
+    base_path = resolve_config("vehicles", str(base_name))
+    if str(base_path) in seen:
+        raise ValueError(f"{path}: extends: {base_name!r} is circular")
+    merged = _vehicle_mapping(base_path, (*seen, str(path)))
+    for key, value in data.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+def vehicle_from_dict(data: dict[str, Any], source: str = "<dict>") -> Vehicle:
+    """Build a :class:`Vehicle` from a parsed YAML mapping (see :func:`load_vehicle`)."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: top level must be a mapping")
+    topo = dict(_DEFAULT_TOPOLOGY)
+    topo.update(data.get("topology") or {})
+    _validate_topology(topo, source)
+    needed_sections = {"wheelset", "primary", "contact"}
+    if topo["bogies"] > 0:
+        needed_sections |= {"bogie", "secondary"}
+    if topo["carbody"]:
+        needed_sections |= {"carbody"}
+    params: dict[str, float] = {}
+    for key, (default, flags) in _SCHEMA.items():
+        section, leaf = key.split(".", 1)
+        if section not in needed_sections:
+            continue
+        block = data.get(section)
+        if block is not None and not isinstance(block, dict):
+            raise ValueError(f"{source}: section {section!r} must be a mapping")
+        if block is not None and leaf in block:
+            params[key] = _validate_number(key, block[leaf], flags, source)
+        elif default is REQUIRED:
+            raise ValueError(f"{source}: missing required key {key!r}")
+        else:
+            params[key] = float(default)
+    for section in needed_sections:
+        for leaf in data.get(section) or {}:
+            if f"{section}.{leaf}" not in _SCHEMA:
+                raise ValueError(f"{source}: unknown key {section}.{leaf!s}")
+    notes = tuple(str(n) for n in (data.get("notes") or []))
+    return Vehicle(
+        name=str(data.get("name", Path(source).stem)),
+        topology=topo,
+        params=params,
+        source=source,
+        description=str(data.get("description", "")),
+        notes=notes,
+    )
+
+
+def _validate_topology(topo: dict[str, Any], source: str) -> None:
+    for key in ("bogies", "wheelsets_per_bogie", "wheelsets"):
+        v = topo[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"{source}: topology.{key} must be a non-negative integer, got {v!r}")
+    if topo["bogies"] > 2:
+        raise ValueError(f"{source}: topology.bogies must be 0, 1 or 2")
+    if topo["bogies"] == 0 and topo["carbody"]:
+        raise ValueError(f"{source}: topology.carbody needs bogies > 0")
+    for key in ("wheelset_dofs", "bogie_dofs", "carbody_dofs"):
+        dofs = topo[key]
+        if not isinstance(dofs, list) or any(d not in DOF_KINDS for d in dofs):
+            raise ValueError(f"{source}: topology.{key} must be a list from {DOF_KINDS}")
+    if set(topo["wheelset_dofs"]) != {"lateral", "yaw"}:
+        raise ValueError(
+            f"{source}: topology.wheelset_dofs must be [lateral, yaw] (wheelset roll follows "
+            "from the contact geometry and is not an independent DOF)"
+        )
+
+
+def _validate_number(key: str, value: Any, flags: tuple[str, ...], source: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                raise ValueError(f"{source}: {key} must be a number, got {value!r}") from None
+        else:
+            raise ValueError(f"{source}: {key} must be a number, got {value!r}")
+    v = float(value)
+    if math.isnan(v):
+        raise ValueError(f"{source}: {key} must be a number, got NaN")
+    if math.isinf(v) and (v < 0 or INF_OK not in flags):
+        raise ValueError(f"{source}: {key} must be finite, got {value!r}")
+    if v < 0:
+        raise ValueError(f"{source}: {key} must not be negative, got {value!r}")
+    if v == 0 and "zero_ok" not in flags:
+        raise ValueError(f"{source}: {key} must be positive, got {value!r}")
+    return v
+
+
+def _resolved(p: dict[str, float], key: str) -> float:
+    v = p[key]
+    if key in _SENTINEL_KEYS and v < 0:
+        if key == "primary.height_m":
+            return p["wheelset.rolling_radius_m"]
+        if key == "secondary.lateral_damper_height_m":
+            return p["secondary.height_m"]
+        if key in (
+            "secondary.lateral_damper_semi_spacing_m",
+            "secondary.yaw_damper_semi_spacing_m",
+        ):
+            return p["secondary.semi_lateral_spacing_m"]
+    return v
+
+
+# ------------------------------------------------------------------ builder
+_WS_POS = {1: ["only"], 2: ["leading", "trailing"], 3: ["leading", "middle", "trailing"]}
+
+
+def build_model(
+    vehicle: Vehicle,
+    mr_dampers: bool = False,
+    mr_equivalent_damping_ns_per_m: float | None = None,
+    mr_equivalent_stiffness_n_per_m: float = 0.0,
+) -> LateralModel:
+    """Assemble the :class:`LateralModel` of a vehicle on the rollers.
+
+    ``mr_dampers=True`` removes the passive secondary lateral dampers and exposes force
+    inputs at the same attachment points (names ``front_bogie_left``, ``front_bogie_right``,
+    ``rear_bogie_left``, ``rear_bogie_right``). ``mr_equivalent_damping_ns_per_m`` (implies
+    MR dampers) adds c_eq·DᵀD to C for linear analysis of an equivalent viscous MR damper;
+    ``mr_equivalent_stiffness_n_per_m`` adds k_eq·DᵀD to K, the in-phase part of the
+    damper's describing function, at the damper's own attachment points.
+    """
+    if mr_equivalent_damping_ns_per_m is not None or mr_equivalent_stiffness_n_per_m:
+        mr_dampers = True
+        c_eq, k_eq = mr_equivalent_damping_ns_per_m or 0.0, mr_equivalent_stiffness_n_per_m
+        if not math.isfinite(c_eq) or c_eq < 0:
+            raise ValueError(
+                f"mr_equivalent_damping_ns_per_m must be finite and >= 0, got {c_eq!r}"
+            )
+        if not math.isfinite(k_eq):  # may be < 0: the damper's inertia term m0 acts as -m0 w^2
+            raise ValueError(f"mr_equivalent_stiffness_n_per_m must be finite, got {k_eq!r}")
+    P = vehicle.params
+
+    def g(key: str) -> float:
+        return _resolved(P, key)
+
+    topo = vehicle.topology
+    nb = topo["bogies"]
+    bodies: list[Body] = []
+    elements: list[SuspensionElement] = []
+    maxwell: list[MaxwellElement] = []
+    dampers: list[DamperInput] = []
+    r0 = g("wheelset.rolling_radius_m")
+    ws_dofs = tuple(topo["wheelset_dofs"])
+
+    carbody = None
+    if topo["carbody"]:
+        carbody = "carbody"
+        bodies.append(
+            Body(
+                "carbody",
+                "carbody",
+                "carbody",
+                0.0,
+                g("carbody.cog_height_m"),
+                g("carbody.mass_kg"),
+                g("carbody.roll_inertia_kgm2"),
+                g("carbody.yaw_inertia_kgm2"),
+                tuple(d for d in DOF_KINDS if d in topo["carbody_dofs"]),
+            )
+        )
+    # wheelset groups: (frame body or None, frame x, list of wheelset x)
+    groups: list[tuple[str | None, float, str]] = []
+    if nb == 0:
+        nw = topo["wheelsets"]
+        s = g("wheelset.spacing_m")
+        xs = [(0.5 * (nw - 1) - i) * s for i in range(nw)]
+        groups.append((None, 0.0, ""))
+        ws_layout = [
+            (None, x, f"wheelset {i + 1}" if nw > 1 else "wheelset") for i, x in enumerate(xs)
+        ]
+    else:
+        lb = g("bogie.semi_spacing_m")
+        a = g("bogie.semi_wheelbase_m")
+        bogie_names = ["front_bogie", "rear_bogie"][:nb] if nb == 2 else ["bogie"]
+        bogie_x = [lb, -lb] if nb == 2 else [0.0]
+        ws_layout = []
+        npb = topo["wheelsets_per_bogie"]
+        if npb not in _WS_POS:
+            raise ValueError(f"{vehicle.source}: topology.wheelsets_per_bogie must be 1, 2 or 3")
+        for bname, bx in zip(bogie_names, bogie_x, strict=True):
+            blabel = bname.replace("_", " ") + " frame"
+            bodies.append(
+                Body(
+                    bname,
+                    "bogie",
+                    blabel,
+                    bx,
+                    g("bogie.cog_height_m"),
+                    g("bogie.mass_kg"),
+                    g("bogie.roll_inertia_kgm2"),
+                    g("bogie.yaw_inertia_kgm2"),
+                    tuple(d for d in DOF_KINDS if d in topo["bogie_dofs"]),
+                )
+            )
+            offs = [(0.5 * (npb - 1) - i) * (2 * a / max(npb - 1, 1)) for i in range(npb)]
+            if npb == 1:
+                offs = [0.0]
+            for pos, off in zip(_WS_POS[npb], offs, strict=True):
+                ws_layout.append((bname, bx + off, f"{bname.replace('_', ' ')} {pos} wheelset"))
+            groups.append((bname, bx, blabel))
+    # wheelsets
+    ws_names = []
+    for i, (_frame, x, label) in enumerate(ws_layout):
+        name = f"wheelset_{i + 1}"
+        ws_names.append(name)
+        bodies.append(
+            Body(
+                name,
+                "wheelset",
+                label,
+                x,
+                r0,
+                g("wheelset.mass_kg"),
+                1.0,  # wheelset roll is not a DOF
+                g("wheelset.yaw_inertia_kgm2"),
+                ws_dofs,
+            )
+        )
+    # primary suspension: per axle box, left and right
+    dp = g("primary.semi_lateral_spacing_m")
+    zp = g("primary.height_m")
+    for name, (frame, x, _label) in zip(ws_names, ws_layout, strict=True):
+        for side, ys in (("left", dp), ("right", -dp)):
+            pt = (x, ys, zp)
+            for d, k, c in (
+                (
+                    "x",
+                    "primary.longitudinal_stiffness_n_per_m",
+                    "primary.longitudinal_damping_ns_per_m",
+                ),
+                ("y", "primary.lateral_stiffness_n_per_m", "primary.lateral_damping_ns_per_m"),
+                ("z", "primary.vertical_stiffness_n_per_m", "primary.vertical_damping_ns_per_m"),
+            ):
+                if g(k) or g(c):
+                    elements.append(
+                        SuspensionElement(
+                            f"primary_{d}_{name}_{side}", name, frame, pt, d, g(k), g(c), "primary"
+                        )
+                    )
+        if g("primary.yaw_stiffness_nm_per_rad"):
+            elements.append(
+                SuspensionElement(
+                    f"primary_yaw_{name}",
+                    name,
+                    frame,
+                    (x, 0.0, zp),
+                    "yaw",
+                    g("primary.yaw_stiffness_nm_per_rad"),
+                    0.0,
+                    "primary",
+                )
+            )
+    # secondary suspension
+    if nb > 0:
+        ds = g("secondary.semi_lateral_spacing_m")
+        zs = g("secondary.height_m")
+        dd = g("secondary.lateral_damper_semi_spacing_m")
+        zd = g("secondary.lateral_damper_height_m")
+        dyd = g("secondary.yaw_damper_semi_spacing_m")
+        c_lat = g("secondary.lateral_damping_ns_per_m")
+        for bname, bx, _blabel in groups:
+            for side, sgn in (("left", 1.0), ("right", -1.0)):
+                pt = (bx, sgn * ds, zs)
+                for d, k, c in (
+                    (
+                        "x",
+                        "secondary.longitudinal_stiffness_n_per_m",
+                        "secondary.longitudinal_damping_ns_per_m",
+                    ),
+                    ("y", "secondary.lateral_stiffness_n_per_m", None),
+                    (
+                        "z",
+                        "secondary.vertical_stiffness_n_per_m",
+                        "secondary.vertical_damping_ns_per_m",
+                    ),
+                ):
+                    cv = g(c) if c else 0.0
+                    if g(k) or cv:
+                        elements.append(
+                            SuspensionElement(
+                                f"secondary_{d}_{bname}_{side}",
+                                bname,
+                                carbody,
+                                pt,
+                                d,
+                                g(k),
+                                cv,
+                                "secondary",
+                            )
+                        )
+                dpt = (bx, sgn * dd, zd)
+                if mr_dampers:
+                    dampers.append(DamperInput(f"{bname}_{side}", bname, carbody, dpt))
+                elif c_lat:
+                    elements.append(
+                        SuspensionElement(
+                            f"secondary_lateral_damper_{bname}_{side}",
+                            bname,
+                            carbody,
+                            dpt,
+                            "y",
+                            0.0,
+                            c_lat,
+                            "secondary_lateral_damper",
+                        )
+                    )
+                cyd = g("secondary.yaw_damper_damping_ns_per_m")
+                if cyd:
+                    ypt = (bx, sgn * dyd, zs)
+                    kyd = g("secondary.yaw_damper_series_stiffness_n_per_m")
+                    if math.isinf(kyd):
+                        elements.append(
+                            SuspensionElement(
+                                f"yaw_damper_{bname}_{side}",
+                                bname,
+                                carbody,
+                                ypt,
+                                "x",
+                                0.0,
+                                cyd,
+                                "yaw_damper",
+                            )
+                        )
+                    else:
+                        maxwell.append(
+                            MaxwellElement(
+                                f"yaw_damper_{bname}_{side}", bname, carbody, ypt, "x", kyd, cyd
+                            )
+                        )
+            if g("secondary.anti_roll_stiffness_nm_per_rad"):
+                elements.append(
+                    SuspensionElement(
+                        f"anti_roll_bar_{bname}",
+                        bname,
+                        carbody,
+                        (bx, 0.0, zs),
+                        "roll",
+                        g("secondary.anti_roll_stiffness_nm_per_rad"),
+                        0.0,
+                        "secondary",
+                    )
+                )
+    # contact
+    axle_load = g("contact.axle_load_n")
+    if axle_load < 0:
+        total = g("wheelset.mass_kg") * len(ws_names)
+        if nb:
+            total += g("bogie.mass_kg") * nb
+        if carbody:
+            total += g("carbody.mass_kg")
+        axle_load = total * GRAVITY_MPS2 / len(ws_names)
+    contacts = tuple(
+        ContactElement(
+            wheelset=name,
+            conicity=g("contact.conicity"),
+            rolling_radius_m=r0,
+            semi_contact_distance_m=g("wheelset.semi_contact_distance_m"),
+            longitudinal_creep_n=g("contact.longitudinal_creep_n"),
+            lateral_creep_n=g("contact.lateral_creep_n"),
+            spin_creep_nm=g("contact.spin_creep_nm"),
+            roller_radius_m=g("contact.roller_radius_m"),
+            axle_load_n=axle_load,
+            gravitational_stiffness_factor=g("contact.gravitational_stiffness_factor"),
+            nominal_contact_angle_rad=g("contact.nominal_contact_angle_rad"),
+        )
+        for name in ws_names
+    )
+    return LateralModel(
+        bodies=tuple(bodies),
+        elements=tuple(elements),
+        maxwell_elements=tuple(maxwell),
+        contacts=contacts,
+        dampers=tuple(dampers),
+        name=vehicle.name,
+        equivalent_damper_damping_ns_per_m=float(mr_equivalent_damping_ns_per_m or 0.0),
+        equivalent_damper_stiffness_n_per_m=float(mr_equivalent_stiffness_n_per_m),
+    )
