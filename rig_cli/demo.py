@@ -20,9 +20,11 @@ from pathlib import Path
 from damper_ctrl.core.mr_damper import equivalent_viscous_damping, load_damper
 from rig_common.resources import config_dir
 from rig_studies.bifurcation import BifurcationSettings, bifurcation_diagram, linear_models
-from rig_studies.campaign import load_scenario, ros_available, run_campaign
+from rig_studies.campaign import ros_available, run_campaign
 from rig_studies.random_track import RandomTrackSettings, random_track_sweep
-from rig_studies.report import StudyResult, critical_speed_lines, timestamp_dir, write_report
+from rig_studies.report import StudyResult, timestamp_dir, write_report
+from rig_studies.report_tables import critical_speed_lines
+from rig_studies.scenario import load_scenario
 from rig_studies.seed000_evidence import collect_evidence, linear_critical
 
 

@@ -2,7 +2,7 @@
 
 Each command writes ``report.md``, its PNG plots and ``results.json`` under
 ``out/<UTC timestamp>/`` (or ``--out DIR``) and prints the report path. Speeds on the
-command line are in km/h. Parallel runs go through ``rig_studies.campaign.execute``:
+command line are in km/h. Parallel runs go through ``rig_studies.executors.execute``:
 a local process pool by default (``--workers``), a Dask scheduler with
 ``--scheduler tcp://HOST:PORT``, or a loopback-only Dask LocalCluster with
 ``--dask-local N``.
@@ -219,160 +219,180 @@ def _vehicle_arg(args) -> tuple[Any, str]:
 def _sensitivity(args: argparse.Namespace) -> int:
     """Local study, optional global Sobol (direct and surrogate), report."""
     from rig_studies import global_sensitivity as gs
-    from rig_studies import sensitivity as ls
 
     vehicle, vehicle_name = _vehicle_arg(args)
     out = _out_dir(args)
     parts: list[str] = []
     data: dict[str, Any] = {"vehicle": vehicle.name, "overrides": parse_overrides(args.overrides)}
-    plots: dict[str, str] = {}
-    v_max = args.speed_max / KMH
     with _scheduler(args) as sched:
         if not args.no_local:
-            keys = [k.strip() for k in args.params.split(",") if k.strip()] or None
-            study = ls.run_local_study(
-                vehicle,
-                keys,
-                decades_below=args.decades_below,
-                decades_above=args.decades_above,
-                points=args.points,
-                rel_step=args.rel_step,
-                v_max=v_max,
-                scheduler=sched,
-                max_workers=args.workers,
-                progress=args.progress,
-            )
-            ls.plot_sweeps(study, out / "critical_speed_vs_parameter.png")
-            ls.plot_sweeps(study, out / "sensitivity_vs_parameter.png", what="sensitivity")
-            ls.plot_average_bar(study, out / "average_sensitivity.png")
-            plots = {
-                "critical speed vs parameter (Figs 10-11)": "critical_speed_vs_parameter.png",
-                "sensitivity vs parameter (Figs 12-13)": "sensitivity_vs_parameter.png",
-                "average sensitivity (seed 000 Fig. 14)": "average_sensitivity.png",
-            }
-            parts.append(ls.report_markdown(study, plots))
-            data["local"] = {
-                "nominal_critical_speed_kmh": study.nominal_critical_speed_mps * KMH,
-                "wall_time_s": study.wall_time_s,
-                "dominant_average": study.dominant(2, "average"),
-                "dominant_local": study.dominant(2, "local"),
-                "parameters": {
-                    s.key: {
-                        "nominal": s.nominal,
-                        "S_nominal": s.local_sensitivity,
-                        "mean_abs_S": s.mean_abs_sensitivity,
-                        "values": s.values,
-                        "critical_speed_kmh": s.critical_speed_mps * KMH,
-                        "S": s.sensitivity,
-                    }
-                    for s in study.sweeps
-                },
-            }
-            print(
-                f"local study: {study.wall_time_s:.1f} s; dominant (mean |S|): "
-                f"{', '.join(ls.short_name(k) for k in study.dominant(2))}"
-            )
-        sobols = []
-        gparts = []
+            parts.append(_local_sensitivity(args, vehicle, out, sched, data))
+        sobols, gparts = [], []
         if args.do_global:
-            t0 = time.perf_counter()
-            r = gs.critical_speed_indices(
-                vehicle,
-                n=args.sobol_n,
-                seed=args.seed,
-                v_max=v_max,
-                scheduler=sched,
-                max_workers=args.workers,
-                progress=args.progress,
-            )
-            sobols.append(r)
-            gparts += gs.sobol_table(r)
-            data["sobol_critical_speed"] = r.as_dict()
-            print(
-                f"Sobol, critical speed: {time.perf_counter() - t0:.1f} s; ranking (S_T): "
-                f"{', '.join(ls.short_name(k) for k in r.ranking())}"
-            )
+            sobols.append(_critical_speed_sobol(args, vehicle, sched, gparts, data))
         for output in [o.strip() for o in args.time_domain.split(",") if o.strip()]:
             if output not in ("A_high", "W_low"):
                 raise ValueError(f"--time-domain takes A_high and/or W_low, got {output!r}")
-            scenario, metric = gs.default_time_scenarios(
-                args.duration, vehicle_name, parse_overrides(args.overrides)
-            )[output]
-            st = gs.time_domain_indices(
-                output,
-                scenario=scenario,
-                metric=metric,
-                n_train=args.train,
-                duration_s=args.duration,
-                surrogate=args.surrogate,
-                log_output=args.log_output,
-                seed=args.seed,
-                scheduler=sched,
-                max_workers=args.workers,
-                progress=args.progress,
-            )
-            sobols.append(st.sobol)
-            png = f"surrogate_cv_{output}.png"
-            gs.plot_cv(st, out / png)
-            gparts += [
-                f"**{output}** scenario: "
-                + ", ".join(f"{k} = {v}" for k, v in st.scenario.items()),
-                "",
-                "| surrogate | folds | CV Q² | CV RMSE |",
-                "|---|---|---|---|",
-            ]
-            gparts += [
-                f"| {cv.surrogate} | {cv.folds} | {cv.q2:.3f} | {cv.rmse:.4g} |"
-                for cv in st.cv.values()
-            ]
-            gparts += [
-                "",
-                f"Chosen: {st.cv[st.chosen].surrogate}; {len(st.values)} runs in "
-                f"{st.wall_time_s:.1f} s.",
-                "",
-                f"![surrogate CV {output}]({png})",
-                "",
-            ]
-            gparts += gs.sobol_table(st.sobol)
-            data[f"sobol_{output}"] = {
-                "sobol": st.sobol.as_dict(),
-                "design": st.design,
-                "values": st.values,
-                "chosen": st.chosen,
-                "cv": {k: {"q2": v.q2, "rmse": v.rmse} for k, v in st.cv.items()},
-            }
-            print(f"Sobol, {output} via {st.chosen}: Q2 = {st.cv[st.chosen].q2:.3f}")
+            sobols.append(_time_domain_sobol(args, output, vehicle_name, out, sched, gparts, data))
         if sobols:
             gs.plot_indices(sobols, out / "sobol_indices.png")
-            parts.append(
-                "\n".join(
-                    [
-                        "# Global (Sobol) sensitivity over seed 002 Table 2",
-                        "",
-                        "Uniform sampling over the Table 2 ranges; scipy.stats.sobol_indices "
-                        "(Saltelli 2010), 95 % bootstrap intervals.",
-                        "",
-                    ]
-                    + gparts
-                    + [
-                        "## Dominant parameters",
-                        "",
-                        *[
-                            f"- {r.output}: total-index ranking "
-                            f"{', '.join(ls.short_name(k) for k in r.ranking())}"
-                            for r in sobols
-                        ],
-                        f"- {gs.SEED002_FINDING}.",
-                        "",
-                        "![Sobol indices](sobol_indices.png)",
-                        "",
-                    ]
-                )
-            )
+            parts.append(_global_markdown(sobols, gparts))
     (out / "report.md").write_text("\n\n".join(parts) + "\n", encoding="utf-8")
     (out / "results.json").write_text(json.dumps(data, indent=1, default=_json_default))
     print(f"report: {out / 'report.md'}")
     return 0
+
+
+def _local_sensitivity(args, vehicle, out: Path, sched, data: dict[str, Any]) -> str:
+    """The local study (seed 000 Figs 10-14): its plots, its section, its results."""
+    from rig_studies import sensitivity as ls
+
+    keys = [k.strip() for k in args.params.split(",") if k.strip()] or None
+    study = ls.run_local_study(
+        vehicle,
+        keys,
+        decades_below=args.decades_below,
+        decades_above=args.decades_above,
+        points=args.points,
+        rel_step=args.rel_step,
+        v_max=args.speed_max / KMH,
+        scheduler=sched,
+        max_workers=args.workers,
+        progress=args.progress,
+    )
+    ls.plot_sweeps(study, out / "critical_speed_vs_parameter.png")
+    ls.plot_sweeps(study, out / "sensitivity_vs_parameter.png", what="sensitivity")
+    ls.plot_average_bar(study, out / "average_sensitivity.png")
+    plots = {
+        "critical speed vs parameter (Figs 10-11)": "critical_speed_vs_parameter.png",
+        "sensitivity vs parameter (Figs 12-13)": "sensitivity_vs_parameter.png",
+        "average sensitivity (seed 000 Fig. 14)": "average_sensitivity.png",
+    }
+    data["local"] = {
+        "nominal_critical_speed_kmh": study.nominal_critical_speed_mps * KMH,
+        "wall_time_s": study.wall_time_s,
+        "dominant_average": study.dominant(2, "average"),
+        "dominant_local": study.dominant(2, "local"),
+        "parameters": {
+            s.key: {
+                "nominal": s.nominal,
+                "S_nominal": s.local_sensitivity,
+                "mean_abs_S": s.mean_abs_sensitivity,
+                "values": s.values,
+                "critical_speed_kmh": s.critical_speed_mps * KMH,
+                "S": s.sensitivity,
+            }
+            for s in study.sweeps
+        },
+    }
+    print(
+        f"local study: {study.wall_time_s:.1f} s; dominant (mean |S|): "
+        f"{', '.join(ls.short_name(k) for k in study.dominant(2))}"
+    )
+    return ls.report_markdown(study, plots)
+
+
+def _critical_speed_sobol(args, vehicle, sched, gparts: list[str], data: dict[str, Any]):
+    """Sobol indices of the linear critical speed, computed directly (no surrogate)."""
+    from rig_studies import global_sensitivity as gs
+    from rig_studies import sensitivity as ls
+
+    t0 = time.perf_counter()
+    r = gs.critical_speed_indices(
+        vehicle,
+        n=args.sobol_n,
+        seed=args.seed,
+        v_max=args.speed_max / KMH,
+        scheduler=sched,
+        max_workers=args.workers,
+        progress=args.progress,
+    )
+    gparts += gs.sobol_table(r)
+    data["sobol_critical_speed"] = r.as_dict()
+    print(
+        f"Sobol, critical speed: {time.perf_counter() - t0:.1f} s; ranking (S_T): "
+        f"{', '.join(ls.short_name(k) for k in r.ranking())}"
+    )
+    return r
+
+
+def _time_domain_sobol(args, output: str, vehicle_name: str, out: Path, sched,
+                       gparts: list[str], data: dict[str, Any]):  # fmt: skip
+    """Sobol indices of a time-domain response (A_high or W_low) through a surrogate
+    trained on batched runs, with its cross-validation."""
+    from rig_studies import global_sensitivity as gs
+
+    scenario, metric = gs.default_time_scenarios(
+        args.duration, vehicle_name, parse_overrides(args.overrides)
+    )[output]
+    st = gs.time_domain_indices(
+        output,
+        scenario=scenario,
+        metric=metric,
+        n_train=args.train,
+        duration_s=args.duration,
+        surrogate=args.surrogate,
+        log_output=args.log_output,
+        seed=args.seed,
+        scheduler=sched,
+        max_workers=args.workers,
+        progress=args.progress,
+    )
+    png = f"surrogate_cv_{output}.png"
+    gs.plot_cv(st, out / png)
+    gparts += [
+        f"**{output}** scenario: " + ", ".join(f"{k} = {v}" for k, v in st.scenario.items()),
+        "",
+        "| surrogate | folds | CV Q² | CV RMSE |",
+        "|---|---|---|---|",
+        *[
+            f"| {cv.surrogate} | {cv.folds} | {cv.q2:.3f} | {cv.rmse:.4g} |"
+            for cv in st.cv.values()
+        ],
+        "",
+        f"Chosen: {st.cv[st.chosen].surrogate}; {len(st.values)} runs in {st.wall_time_s:.1f} s.",
+        "",
+        f"![surrogate CV {output}]({png})",
+        "",
+    ]
+    gparts += gs.sobol_table(st.sobol)
+    data[f"sobol_{output}"] = {
+        "sobol": st.sobol.as_dict(),
+        "design": st.design,
+        "values": st.values,
+        "chosen": st.chosen,
+        "cv": {k: {"q2": v.q2, "rmse": v.rmse} for k, v in st.cv.items()},
+    }
+    print(f"Sobol, {output} via {st.chosen}: Q2 = {st.cv[st.chosen].q2:.3f}")
+    return st.sobol
+
+
+def _global_markdown(sobols: list, gparts: list[str]) -> str:
+    """The global section: method, each output's table, the dominant parameters."""
+    from rig_studies import global_sensitivity as gs
+    from rig_studies import sensitivity as ls
+
+    return "\n".join(
+        [
+            "# Global (Sobol) sensitivity over seed 002 Table 2",
+            "",
+            "Uniform sampling over the Table 2 ranges; scipy.stats.sobol_indices "
+            "(Saltelli 2010), 95 % bootstrap intervals.",
+            "",
+            *gparts,
+            "## Dominant parameters",
+            "",
+            *[
+                f"- {r.output}: total-index ranking "
+                f"{', '.join(ls.short_name(k) for k in r.ranking())}"
+                for r in sobols
+            ],
+            f"- {gs.SEED002_FINDING}.",
+            "",
+            "![Sobol indices](sobol_indices.png)",
+            "",
+        ]
+    )
 
 
 @guard

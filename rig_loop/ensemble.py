@@ -26,18 +26,21 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import yaml
 from numba import njit
 
 from damper_ctrl.core import kernels as dk
+from damper_ctrl.core.mr_damper import DamperKernelParameters, ForceCurrentTables
+from damper_ctrl.core.velocity_estimator import BiquadCoefficients
 from rig_loop.composition import loop_parameters
 from rig_loop.direct import DirectLoop, Recording
 from rig_sim.core import kernels as rk
 from rig_sim.core import native
 from rig_sim.core.native import rk4_period_runs, sensor_values_runs
+from rig_sim.core.simulator import KernelLayout, KernelState, RunOperators
 
 BATCH_RUNS = 16  # runs per batch: enough SIMD lanes to amortise the loops, all in cache
 
@@ -52,8 +55,47 @@ SIGNALS = (
 )
 
 
+class DamperSideShared(NamedTuple):
+    """What the runs of a batch share on the damper side (:func:`_batch_key`)."""
+
+    bogie_map: np.ndarray  # per-damper bogie acceleration from the sensors (SensorLayout)
+    carbody_map: np.ndarray
+    estimator: BiquadCoefficients
+    coil_step_gain: float
+    max_current_step_a: float
+    driver_max_current_a: float
+    inverse: ForceCurrentTables
+    dampers: DamperKernelParameters
+
+
+class DamperSideState(NamedTuple):
+    """The damper side's state, one row per run of a batch (copies of the cores')."""
+
+    estimator_s1: np.ndarray
+    estimator_s2: np.ndarray
+    coil_current_a: np.ndarray
+    command_a: np.ndarray
+    z: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    previous_stroke_m: np.ndarray
+    previous_stroke_rate_m_s: np.ndarray
+    first_call: np.ndarray  # (1,): the batch's runs are fresh, or all have been called
+
+
+class BatchLaw(NamedTuple):
+    """Each run's control law (SemiActiveController), one entry per run."""
+
+    feedback: np.ndarray  # skyhook, groundhook or hybrid (else a fixed current)
+    fixed: np.ndarray
+    fixed_current_a: np.ndarray
+    on_off: np.ndarray
+    caps_current: np.ndarray
+    gains: np.ndarray  # (alpha, skyhook, groundhook damping, the law's max current)
+
+
 @njit(cache=True, error_model="numpy")
-def _damper_side(dmp, law, acc, stroke, rate, force, accel, vel, demand):
+def _damper_side(shared, state, law, acc, stroke, rate, force, accel, vel, demand):
     """Controller -> driver -> dampers of every run of a batch for one period, in the
     stations' order: sensor map, velocity estimator, law (ControllerStation ->
     SemiActiveController), the driver's accept (clip to [0, I_max]) and coil period, then
@@ -62,40 +104,36 @@ def _damper_side(dmp, law, acc, stroke, rate, force, accel, vel, demand):
     Run r owns rows r of the (R, ·) arrays. The runs of a batch share the estimator,
     driver and damper parameters (:func:`_batch_key`), so those kernels run once over all
     runs' dampers: element by element, what they compute for each damper alone. The law
-    has per-run gains and runs per run.
+    has per-run gains and runs per run. Every step is a kernel the stations call too.
     """
-    Mb, Mc, s1, s2, coil, cmd, z, y, u, x_prev, v_prev, first = dmp[0]
-    b0, b1, b2, a1, a2, gain, max_step, imax_drv, imax_dmp = dmp[1]
-    (inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj) = dmp[2]
-    cp, alpha_c, a1_c, a2_c, eh = dmp[3]
-    m, model = dmp[4]
-    hybrid, on_off, cap, gains = law
-    R, nd = force.shape
-    nb = Mb.shape[1]
-    dk.sensor_map_rows(acc[:, :nb], acc[:, nb:], Mb, Mc, accel)
-    dk.biquad(accel.ravel(), s1.ravel(), s2.ravel(), b0, b1, b2, a1, a2, vel.ravel())
-    for r in range(R):
-        if not hybrid[r]:
-            for i in range(nd):
-                cmd[r, i] = gains[r, 4]  # a fixed-current strategy
-    dk.hybrid_current_rows(vel, rate, hybrid, gains, on_off, cap, inv_dv, nv, f_lo, d_lo, span,
-                           d_span, nf, inv, dj, demand, cmd)  # fmt: skip
+    est, inv, dmp = shared.estimator, shared.inverse, shared.dampers
+    cmd, coil = state.command_a, state.coil_current_a
+    x_prev, v_prev = state.previous_stroke_m, state.previous_stroke_rate_m_s
+    nb = shared.bogie_map.shape[1]
+    dk.sensor_map_rows(acc[:, :nb], acc[:, nb:], shared.bogie_map, shared.carbody_map, accel)
+    dk.biquad(accel.ravel(), state.estimator_s1.ravel(), state.estimator_s2.ravel(), est.b0,
+              est.b1, est.b2, est.a1, est.a2, vel.ravel())  # fmt: skip
+    dk.fixed_current_rows(law.fixed, law.fixed_current_a, cmd)
+    dk.hybrid_current_rows(vel, rate, law.feedback, law.gains, law.on_off, law.caps_current,
+                           inv.inverse_rate_step_s_per_m, inv.n_rates,
+                           inv.force_at_zero_current_n, inv.force_at_zero_current_step_n,
+                           inv.force_span_n, inv.force_span_step_n, inv.n_forces, inv.current_a,
+                           inv.current_step_a, demand, cmd)  # fmt: skip
     flat_cmd = cmd.ravel()
-    for i in range(flat_cmd.size):
-        flat_cmd[i] = min(max(flat_cmd[i], 0.0), imax_drv)
-    dk.driver_period(coil.ravel(), flat_cmd, gain, max_step, imax_drv)
-    if first[0]:  # the first call starts the interpolation at the present kinematics
-        x_prev[:] = stroke
-        v_prev[:] = rate
-        first[0] = False
-    if model == 0:
-        dk.large_scale_period(z.ravel(), x_prev.ravel(), v_prev.ravel(), stroke.ravel(),
-                              rate.ravel(), coil.ravel(), imax_dmp, m, cp, alpha_c, a1_c, a2_c,
-                              force.ravel())  # fmt: skip
-    else:
-        dk.spencer_period(z.ravel(), y.ravel(), u.ravel(), x_prev.ravel(), v_prev.ravel(),
-                          stroke.ravel(), rate.ravel(), coil.ravel(), imax_dmp, m, cp, eh,
+    dk.clip_count(flat_cmd, 0.0, shared.driver_max_current_a, flat_cmd)  # CurrentDriver.command
+    dk.driver_period(coil.ravel(), flat_cmd, shared.coil_step_gain, shared.max_current_step_a,
+                     shared.driver_max_current_a)  # fmt: skip
+    dk.start_interpolation(state.first_call, x_prev, v_prev, stroke, rate)
+    if dmp.spencer:
+        dk.spencer_period(state.z.ravel(), state.y.ravel(), state.u.ravel(), x_prev.ravel(),
+                          v_prev.ravel(), stroke.ravel(), rate.ravel(), coil.ravel(),
+                          dmp.max_current_a, dmp.substeps, dmp.coefficients, dmp.voltage_filter,
                           force.ravel())  # fmt: skip
+    else:
+        dk.large_scale_period(state.z.ravel(), x_prev.ravel(), v_prev.ravel(), stroke.ravel(),
+                              rate.ravel(), coil.ravel(), dmp.max_current_a, dmp.substeps,
+                              dmp.coefficients, dmp.alpha_n, dmp.a1_ns_per_m, dmp.a2_s_per_m,
+                              force.ravel())  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -116,23 +154,65 @@ def _record(rec, row, r, xa, n, acc, force, coil, contact, u):
         rec_cur[r, row, i] = coil[i]
 
 
+class BatchRig(NamedTuple):
+    """The rig side of a batch for the C kernels: run axis last (native.aligned)."""
+
+    augmented_state: np.ndarray  # (N + 2 nw, R): [x, g_nl(x)]
+    held_force_n: np.ndarray  # (nd, R)
+    held_generalised_force: np.ndarray  # (n, R)
+    excitation_now: np.ndarray  # (3 nw, R)
+    accel: np.ndarray  # (n_acc, R), the sensors of the step about to be taken
+    strokes_and_rates: np.ndarray  # (2 nd, R)
+    operators: np.ndarray  # native.pack_operators of the runs' operator_matrices
+    bias: np.ndarray
+    rk_scratch: np.ndarray
+    sensor_scratch: np.ndarray
+    substep_norms: np.ndarray  # (R,): non-finite marks a run that blew up
+    n_wheelsets: int
+    n_state: int
+    n_dof: int
+    substeps: int
+    substep_s: float
+    rk4_weights: np.ndarray
+    nonlinear_contact: bool
+
+
+class SingleRig(NamedTuple):
+    """One run's rig side for the numba kernels (no C kernels): the simulator's own."""
+
+    state: KernelState
+    operators: RunOperators
+    excitation_now: np.ndarray  # a copy, written back after the run
+    layout: KernelLayout
+
+
+class BatchContact(NamedTuple):
+    """Each run's contact matrices (RunOperators), stacked on a leading run axis."""
+
+    Wr: np.ndarray
+    Ur: np.ndarray
+    gravitational_stiffness_n_per_m: np.ndarray
+    axle_load_n: np.ndarray
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
-def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
+def _loop(k0, n_steps, every, rig, shared, state, law, contact, U_chunk, rec, status):
     """Steps k0 .. k0 + n_steps - 1 of a batch of R >= 1 runs: the damper side of all runs,
     one batched RK4 period and the sensors of all runs (see module docstring).
 
-    ``rig`` = (xa, force, g_hold, u_now, acc, sr, ops, bias, rk_scratch, sens_scratch, ss,
-    (nw, N, n, S), h, w, nonlinear), run axis last, ops packed for the C kernels
-    (:func:`rig_sim.core.native.pack_operators`); ``U_chunk`` (n_steps or 1, K, 3nw, R).
+    ``rig`` is a :class:`BatchRig` (run axis last); ``U_chunk`` (n_steps or 1, K, 3nw, R).
     ``status`` = [steps done, run that became non-finite or -1].
     """
-    (xa, force, g_hold, u_now, acc, sr, ops, bias, rk_scratch, sens_scratch, ss) = rig[:11]
-    nw, N, n, S = rig[11]
-    h, w, nonlinear = rig[12], rig[13], rig[14]
+    xa, force, g_hold = rig.augmented_state, rig.held_force_n, rig.held_generalised_force
+    u_now, acc, sr = rig.excitation_now, rig.accel, rig.strokes_and_rates
+    ops, bias = rig.operators, rig.bias
+    rk_scratch, sens_scratch, ss = rig.rk_scratch, rig.sensor_scratch, rig.substep_norms
+    nw, N, n, S = rig.n_wheelsets, rig.n_state, rig.n_dof, rig.substeps
+    h, w, nonlinear = rig.substep_s, rig.rk4_weights, rig.nonlinear_contact
     R = xa.shape[1]
     nd = force.shape[0]
     n_acc = acc.shape[0]
-    coil = dmp[0][4]
+    coil = state.coil_current_a
     acc_r = np.empty((R, n_acc))
     stroke, rate, force_r = np.empty((R, nd)), np.empty((R, nd)), np.empty((R, nd))
     accel, vel, demand = np.empty((R, 2 * nd)), np.empty((R, 2 * nd)), np.empty((R, nd))
@@ -150,7 +230,12 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
             for i in range(n_acc):
                 acc_r[r, i] = acc[i, r]
         if kk % every == 0:
-            Wr, Ur, kgy, W = contact
+            Wr, Ur, kgy, W = (
+                contact.Wr,
+                contact.Ur,
+                contact.gravitational_stiffness_n_per_m,
+                contact.axle_load_n,
+            )
             for r in range(R):
                 for i in range(xa_r.size):
                     xa_r[i] = xa[i, r]
@@ -158,7 +243,7 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
                     u_r[i] = u_now[i, r]
                 _record(rec, kk // every, r, xa_r, n, acc_r[r], force_r[r], coil[r],
                         (Wr[r], Ur[r], kgy[r], W[r], nw, N), u_r)  # fmt: skip
-        _damper_side(dmp, law, acc_r, stroke, rate, force_r, accel, vel, demand)
+        _damper_side(shared, state, law, acc_r, stroke, rate, force_r, accel, vel, demand)
         for r in range(R):
             for i in range(nd):
                 force[i, r] = force_r[r, i]
@@ -178,16 +263,23 @@ def _loop(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _loop_one(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
+def _loop_one(k0, n_steps, every, rig, shared, state, law, contact, U_chunk, rec, status):
     """:func:`_loop` for a single run with the simulator's own numba kernels, for when the
     C kernels are not available (with them, a run alone is a batch of one: the C RK4
     period is faster than the numba one even at one lane, docs/performance.md)."""
-    (xa, xta, force, DTn, g_hold, Eq, Uz, bias, Bg, Sacc, Sg, Dqv, Z, work, w, u_now) = rig[0]
-    (ap, ai, av, zp, zi, zv) = rig[1]
-    nw, N, n, S = rig[2]
-    h, nonlinear = rig[3], rig[4]
+    xa, force, g_hold = (
+        rig.state.augmented_state,
+        rig.state.held_force_n,
+        rig.state.held_generalised_force,
+    )
+    o, u_now = rig.operators, rig.excitation_now
+    xta, DTn, Eq, Uz, bias, Bg = o.scratch_state, o.minus_damper_map_t, o.Eq, o.Uz, o.bias, o.Bg
+    Sacc, Sg, Dqv, Z, work, w = o.Sacc, o.Sg, o.Dqv, o.Z, o.work, o.rk4_weights
+    (ap, ai, av), (zp, zi, zv) = o.Aa_csr, o.Wz_csr
+    nw, N, n, S = rig.layout.n_wheelsets, rig.layout.n_state, rig.layout.n_dof, rig.layout.substeps
+    h, nonlinear = rig.layout.substep_s, rig.layout.nonlinear_contact
     nd = force.size
-    coil = dmp[0][4]
+    coil = state.coil_current_a
     acc = np.empty((1, Sacc.shape[0]))
     sr = np.empty(2 * nd)
     stroke, rate = np.empty((1, nd)), np.empty((1, nd))
@@ -203,10 +295,15 @@ def _loop_one(k0, n_steps, every, rig, dmp, law, contact, U_chunk, rec, status):
             stroke[0, i] = sr[i]
             rate[0, i] = sr[nd + i]
         if kk % every == 0:
-            Wr, Ur, kgy, W = contact
+            Wr, Ur, kgy, W = (
+                contact.Wr,
+                contact.Ur,
+                contact.gravitational_stiffness_n_per_m,
+                contact.axle_load_n,
+            )
             _record(rec, kk // every, 0, xa, n, acc[0], force, coil[0],
                     (Wr[0], Ur[0], kgy[0], W[0], nw, N), u_now)  # fmt: skip
-        _damper_side(dmp, law, acc, stroke, rate, force2, accel, vel, demand)
+        _damper_side(shared, state, law, acc, stroke, rate, force2, accel, vel, demand)
         U = U_chunk[k, :, :, 0] if exc else U_chunk[0, :, :, 0]
         ss = rk.rk4_period(xa, xta, force, DTn, g_hold, U, Eq, Uz, bias, Bg, ap, ai, av, zp,
                            zi, zv, nw, N, S, h, w, nonlinear, work)  # fmt: skip
@@ -261,28 +358,29 @@ def _check_fresh(loop: DirectLoop) -> None:
         raise ValueError("fused_run supports the rk4 integrator (the default) only")
     if not loop.rig.lockstep or not loop.driver.lockstep:
         raise ValueError("fused_run runs lock-step direct mode only")
-    if sim.step_index != 0 or loop.driver.driver._last_command_time is not None:
+    if sim.step_index != 0 or loop.driver.driver.last_command_time_s is not None:
         raise ValueError("fused_run needs a freshly built DirectLoop")
 
 
-def _shared_damper_side(loop: DirectLoop) -> tuple:
+def _shared_damper_side(loop: DirectLoop) -> DamperSideShared:
     """The damper-side parameters a batch shares: sensor map, estimator filter, driver,
     force-to-current tables and MR damper model (see :func:`_damper_side`)."""
     ctrl, drv, bank = loop.controller.controller, loop.driver.driver, loop.driver.dampers
-    est = ctrl.estimator
-    inv_dv, nv, f_lo, d_lo, span, d_span, nf, inv, dj = ctrl._tables
-    if bank._spencer:
-        dmp_f = (bank._cp, np.zeros(1), np.zeros(1), np.zeros(1), bank._eh_flat)
-    else:
-        dmp_f = (bank._cp, bank._alpha_c, bank._a1_c, bank._a2_c, np.zeros(1))
-    return (
-        (ctrl.layout.bogie_matrix, ctrl.layout.carbody_matrix),
-        tuple(float(v) for v in (est._b0, est._b1, est._b2, est._a1, est._a2, drv._gain,
-                                 drv._max_step, drv.max_current_a, bank._imax)),
-        (float(inv_dv), int(nv), f_lo, d_lo, span, d_span, int(nf), inv, dj),
-        dmp_f,
-        (int(bank.substeps), int(bank._spencer)),
-    )  # fmt: skip
+    tables = ctrl.force_current_tables()
+    return DamperSideShared(
+        ctrl.layout.bogie_matrix,
+        ctrl.layout.carbody_matrix,
+        BiquadCoefficients(*(float(v) for v in ctrl.estimator.filter_coefficients())),
+        float(drv.coil_step_gain),
+        float(drv.max_current_step_a),
+        float(drv.max_current_a),
+        tables._replace(
+            inverse_rate_step_s_per_m=float(tables.inverse_rate_step_s_per_m),
+            n_rates=int(tables.n_rates),
+            n_forces=int(tables.n_forces),
+        ),
+        bank.kernel_parameters(),
+    )
 
 
 def _fingerprint(value, seen: dict[int, tuple]) -> tuple | float | int:
@@ -301,48 +399,47 @@ def _fingerprint(value, seen: dict[int, tuple]) -> tuple | float | int:
 def _batch_key(loop: DirectLoop, seen: dict[int, tuple]) -> tuple:
     """Runs with equal keys share one batch: same state layout, sub-steps, excitation on or
     off, and the same damper-side parameters (the laws' gains may differ)."""
-    sim = loop.rig.simulator
-    m = sim._mats
-    layout = (sim._N, sim._nw, sim._n, int(m["substeps"]), float(m["h"]), m["Sacc"].shape)
-    return (*layout, sim.nonlinear_contact, bool(sim._exc_active),
+    return (tuple(loop.rig.simulator.kernel_layout()),
             _fingerprint(_shared_damper_side(loop), seen))  # fmt: skip
 
 
-def _law(loops: Sequence[DirectLoop]) -> tuple:
-    """Per-run law: hybrid (else a fixed current), on-off variant, current cap, (alpha,
-    skyhook and groundhook gains, law's max current, fixed current)."""
-    hybrid, on_off, cap, gains = [], [], [], []
-    for loop in loops:
-        ctrl = loop.controller.controller
-        fixed = {"passive_off": 0.0, "passive_on": ctrl.passive_on_current_a,
-                 "constant": ctrl.constant_current_a}  # fmt: skip
-        hybrid.append(ctrl.strategy not in fixed)  # skyhook, groundhook: hybrid at alpha 1, 0
-        on_off.append(ctrl.variant == "on_off")
-        cap.append(bool(ctrl._cap_current))
-        gains.append((ctrl.effective_alpha(), ctrl.skyhook_damping_ns_per_m,
-                      ctrl.groundhook_damping_ns_per_m, ctrl.max_current_a,
-                      fixed.get(ctrl.strategy, 0.0)))  # fmt: skip
-    return (np.array(hybrid, dtype=np.bool_), np.array(on_off, dtype=np.bool_),
-            np.array(cap, dtype=np.bool_), np.array(gains, dtype=float))  # fmt: skip
+def _law(loops: Sequence[DirectLoop]) -> BatchLaw:
+    """Each run's law: feedback (skyhook, groundhook, hybrid) or a fixed current."""
+    ctrls = [loop.controller.controller for loop in loops]
+    fixed = [ctrl.fixed_current_a() for ctrl in ctrls]
+    return BatchLaw(
+        feedback=np.array([f is None for f in fixed], dtype=np.bool_),
+        fixed=np.array([f is not None for f in fixed], dtype=np.bool_),
+        fixed_current_a=np.array([0.0 if f is None else f for f in fixed], dtype=float),
+        on_off=np.array([ctrl.variant == "on_off" for ctrl in ctrls], dtype=np.bool_),
+        caps_current=np.array([ctrl.caps_current for ctrl in ctrls], dtype=np.bool_),
+        gains=np.array([(ctrl.effective_alpha(), ctrl.skyhook_damping_ns_per_m,
+                         ctrl.groundhook_damping_ns_per_m, ctrl.max_current_a)
+                        for ctrl in ctrls], dtype=float),
+    )  # fmt: skip
 
 
-def _damper_state(loops: Sequence[DirectLoop]) -> tuple:
+def _damper_state(loops: Sequence[DirectLoop]) -> DamperSideState:
     """The damper side's state, one row per run: estimator, coil currents, command buffer,
     damper internal states and last kinematics (copies, written back afterwards)."""
-    ests = [loop.controller.controller.estimator for loop in loops]
-    banks = [loop.driver.dampers for loop in loops]
-    nd = len(banks[0].z)
+    filters = [loop.controller.controller.estimator.filter_state() for loop in loops]
+    banks = [loop.driver.dampers.kernel_state() for loop in loops]
 
     def rows(values) -> np.ndarray:
         return np.ascontiguousarray(np.stack([np.asarray(v, dtype=float) for v in values]))
 
-    x_prev = rows([np.zeros(nd) if b._x_prev is None else b._x_prev for b in banks])
-    return (
-        rows([e._s1 for e in ests]), rows([e._s2 for e in ests]),
-        rows([loop.driver.driver.current_a for loop in loops]), np.zeros((len(loops), nd)),
-        rows([b.z for b in banks]), rows([b.y for b in banks]), rows([b.u for b in banks]),
-        x_prev, rows([b._v_prev for b in banks]), np.array([banks[0]._x_prev is None]),
-    )  # fmt: skip
+    return DamperSideState(
+        estimator_s1=rows([s1 for s1, _ in filters]),
+        estimator_s2=rows([s2 for _, s2 in filters]),
+        coil_current_a=rows([loop.driver.driver.current_a for loop in loops]),
+        command_a=np.zeros((len(loops), len(banks[0].z))),
+        z=rows([b.z for b in banks]),
+        y=rows([b.y for b in banks]),
+        u=rows([b.u for b in banks]),
+        previous_stroke_m=rows([b.previous_stroke_m for b in banks]),
+        previous_stroke_rate_m_s=rows([b.previous_stroke_rate_m_s for b in banks]),
+        first_call=np.array([bool(banks[0].first_call[0])]),
+    )
 
 
 @njit(cache=True)
@@ -398,63 +495,64 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
                  chunk_steps: int) -> list[RunResult]:  # fmt: skip
     sims = [loop.rig.simulator for loop in loops]
     s0, R = sims[0], len(loops)
-    mats = [sim._mats for sim in sims]
-    S, h = int(mats[0]["substeps"]), float(mats[0]["h"])
-    N, nw, n = s0._N, s0._nw, s0._n
-    nd, n_acc = len(s0.damper_names), mats[0]["Sacc"].shape[0]
-    exc = bool(s0._exc_active)
+    layout = s0.kernel_layout()
+    ops = [sim.run_operators() for sim in sims]
+    S, h = layout.substeps, layout.substep_s
+    N, nw, n = layout.n_state, layout.n_wheelsets, layout.n_dof
+    nd, n_acc = len(s0.damper_names), layout.n_accel
+    exc = layout.excitation_active
     K = 2 * S + 1 if exc else 1
     shared = _shared_damper_side(loops[0])
     state = _damper_state(loops)
-    dmp = ((*shared[0], *state), *shared[1:])
     law = _law(loops)
     n_rec = -(-n_steps // record_every)
     rec = tuple(np.zeros((R, n_rec, k)) for k in (n, n, n_acc, nd, nd, nw))
-    contact = tuple(
-        np.ascontiguousarray(np.stack(a))
-        for a in zip(
-            *((m["Wr"], m["Ur"], sim._kgy, sim._W) for sim, m in zip(sims, mats, strict=True)),
-            strict=True,
-        )
-    )
+    contact = BatchContact(*(np.ascontiguousarray(np.stack(a)) for a in zip(
+        *((o.Wr, o.Ur, o.gravitational_stiffness_n_per_m, o.axle_load_n) for o in ops),
+        strict=True)))  # fmt: skip
     status = np.array([0, -1], dtype=np.int64)
     if R == 1 and not native.AVAILABLE:
-        m = mats[0]
-        u_now = np.array(np.ravel(s0._u_now), dtype=float)
-        rig1 = (
-            (s0._xa, s0._xta, s0._force, s0._DT_neg, s0._g_hold, m["Eq"], m["Uz"], m["bias"],
-             m["Bg"], m["Sacc"], s0._Sg, s0._Dqv, s0._Z, s0._work_for(S), m["rk4_weights"],
-             u_now),
-            (*m["Aa_csr"], *m["Wz_csr"]), (nw, N, n, S), h, bool(s0.nonlinear_contact),
-        )  # fmt: skip
+        live = s0.kernel_state()
+        rig1 = SingleRig(live, ops[0], np.array(live.excitation_now, dtype=float), layout)
 
         def advance(k0: int, steps: int, U: np.ndarray) -> None:
-            _loop_one(k0, steps, record_every, rig1, dmp, law, contact, U, rec, status)
+            _loop_one(k0, steps, record_every, rig1, shared, state, law, contact, U, rec, status)
 
         def final(r: int) -> tuple:
-            return s0._xa, s0._force, s0._g_hold, u_now
+            return (*live[:3], rig1.excitation_now)
     else:
-        ops = native.pack_operators([sim.operator_matrices() for sim in sims])
 
         def cols(arrays) -> np.ndarray:  # run axis last, aligned for the C kernels
             return native.aligned(np.stack([np.asarray(a, dtype=float) for a in arrays], -1))
 
-        xa = cols([sim._xa for sim in sims])
-        force = cols([sim._force for sim in sims])
-        g_hold = cols([sim._g_hold for sim in sims])  # -D^T F, written by each RK4 period
-        u_now_b = cols([np.ravel(sim._u_now) for sim in sims])
-        rk_scratch = native.aligned_zeros(native.rk4_scratch_size(N, nw, n, K, R))
-        sens_scratch = native.aligned_zeros(native.sensor_scratch_size(nw, n, n_acc, R))
-        rig = (xa, force, g_hold, u_now_b, native.aligned_zeros((n_acc, R)),
-               native.aligned_zeros((2 * nd, R)), ops, cols([m["bias"] for m in mats]),
-               rk_scratch, sens_scratch, np.zeros(R),
-               (nw, N, n, S), h, mats[0]["rk4_weights"], bool(s0.nonlinear_contact))  # fmt: skip
+        lives = [sim.kernel_state() for sim in sims]
+        rig = BatchRig(
+            augmented_state=cols([s.augmented_state for s in lives]),
+            held_force_n=cols([s.held_force_n for s in lives]),
+            held_generalised_force=cols([s.held_generalised_force for s in lives]),
+            excitation_now=cols([s.excitation_now for s in lives]),
+            accel=native.aligned_zeros((n_acc, R)),
+            strokes_and_rates=native.aligned_zeros((2 * nd, R)),
+            operators=native.pack_operators([sim.operator_matrices() for sim in sims]),
+            bias=cols([o.bias for o in ops]),
+            rk_scratch=native.aligned_zeros(native.rk4_scratch_size(N, nw, n, K, R)),
+            sensor_scratch=native.aligned_zeros(native.sensor_scratch_size(nw, n, n_acc, R)),
+            substep_norms=np.zeros(R),
+            n_wheelsets=nw,
+            n_state=N,
+            n_dof=n,
+            substeps=S,
+            substep_s=h,
+            rk4_weights=ops[0].rk4_weights,
+            nonlinear_contact=layout.nonlinear_contact,
+        )
 
         def advance(k0: int, steps: int, U: np.ndarray) -> None:
-            _loop(k0, steps, record_every, rig, dmp, law, contact, U, rec, status)
+            _loop(k0, steps, record_every, rig, shared, state, law, contact, U, rec, status)
 
         def final(r: int) -> tuple:
-            return xa[:, r], force[:, r], g_hold[:, r], u_now_b[:, r]
+            return (rig.augmented_state[:, r], rig.held_force_n[:, r],
+                    rig.held_generalised_force[:, r], rig.excitation_now[:, r])  # fmt: skip
 
     dists = [_distances(sim, n_steps) for sim in sims] if exc else None
     tau = np.arange(2 * S + 1) * (0.5 * h)
@@ -478,7 +576,7 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
         if status[1] == r:
             raise FloatingPointError(f"state became non-finite at step {done + 1} "
                                      f"(parameters {loop.parameters!r})")  # fmt: skip
-        nb = sim._Sb.shape[0]
+        nb = layout.n_bogie_accel
         signals = {"positions": rec[0][r], "velocities": rec[1][r],
                    "bogie_frame_lateral_accel": rec[2][r][:, :nb],
                    "carbody_lateral_accel": rec[2][r][:, nb:],
@@ -504,26 +602,23 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
     return out
 
 
-def _write_back(loop: DirectLoop, r: int, state: tuple, done: int, xa, force, g_hold,
+def _write_back(loop: DirectLoop, r: int, state: DamperSideState, done: int, xa, force, g_hold,
                 u_now) -> None:  # fmt: skip
     """Leave run r's cores as ``loop.run(done)`` would."""
     sim, bank, drv = loop.rig.simulator, loop.driver.dampers, loop.driver.driver
-    est = loop.controller.controller.estimator
-    s1, s2, coil, _, z, y, u, x_prev, v_prev, _ = state
-    sim._xa[:] = xa
-    sim._force[:] = force
-    sim._g_hold[:] = g_hold
-    sim.step_index += done
-    sim.time_s = sim.step_index * sim.control_period_s
-    sim.distance_m = _distance_track(sim.distance_m, sim.speed_mps * sim.control_period_s,
-                                     np.empty(done))  # fmt: skip
+    live = sim.kernel_state()
+    live.augmented_state[:] = xa
+    live.held_force_n[:] = force
+    live.held_generalised_force[:] = g_hold
+    distance = _distance_track(sim.distance_m, sim.speed_mps * sim.control_period_s,
+                               np.empty(done))  # fmt: skip
+    sim.resume_after(done, distance, u_now)
     if done:
-        if sim._exc_active:
-            sim._u_now = np.array(u_now)
-        est._s1[:], est._s2[:] = s1[r], s2[r]
-        bank.z, bank.y, bank.u = z[r].copy(), y[r].copy(), u[r].copy()
-        bank._x_prev, bank._v_prev = x_prev[r].copy(), v_prev[r].copy()
-        drv.current_a = coil[r].copy()
+        s1, s2 = loop.controller.controller.estimator.filter_state()
+        s1[:], s2[:] = state.estimator_s1[r], state.estimator_s2[r]
+        bank.set_kernel_state(state.z[r], state.y[r], state.u[r], state.previous_stroke_m[r],
+                              state.previous_stroke_rate_m_s[r])  # fmt: skip
+        drv.current_a = state.coil_current_a[r].copy()
         loop.rig.reading = sim.sensors()
 
 

@@ -7,7 +7,7 @@ branch of a subcritical bifurcation), runs on an ideal (unexcited) track with th
 full nonlinear contact (creep saturation + flange), and the limit-cycle amplitude of
 the wheelset lateral displacement is read over the last ``tail_s`` seconds (the
 largest of the wheelsets). Because each speed starts from the same disturbance, the
-runs are independent and run in parallel (:func:`rig_studies.campaign.execute`); the
+runs are independent and run in parallel (:func:`rig_studies.executors.execute`); the
 diagram is then read from the highest speed down and the nonlinear critical speed is
 where the amplitude falls below 0.5 mm (:func:`rig_common.metrics.nonlinear_critical_speed`).
 
@@ -40,7 +40,8 @@ from rig_loop.direct import DirectLoop, Recording
 from rig_loop.ensemble import run_direct_many
 from rig_sim.core.stability import critical_speeds, least_damping_ratio
 from rig_sim.core.vehicle import build_model, load_vehicle
-from rig_studies.campaign import Controller, execute_batched
+from rig_studies.executors import execute_batched
+from rig_studies.scenario import Controller
 
 THRESHOLD_M = 0.5e-3  # seed 002 §4.2
 DAMPER = "railway_secondary_lateral"

@@ -36,7 +36,7 @@ from scipy.stats import qmc
 
 from rig_sim.core.stability import critical_speed
 from rig_sim.core.vehicle import load_vehicle
-from rig_studies.campaign import execute, execute_batched
+from rig_studies.executors import execute, execute_batched
 from rig_studies.reliability import Scenario, run_time_domain_many
 from rig_studies.sensitivity import short_name
 

@@ -22,7 +22,8 @@ from rig_loop.direct import DirectLoop
 from rig_loop.ensemble import run_direct_many
 from rig_sim.core.vehicle import load_vehicle
 from rig_studies.bifurcation import MODES, mode_run
-from rig_studies.campaign import excitation_with_seed, execute_batched
+from rig_studies.executors import execute_batched
+from rig_studies.scenario import excitation_with_seed
 
 JUMP_MIN_RATIO = 2.0  # a jump at least doubles the statistic (criterion v2, docs §3)
 

@@ -5,7 +5,7 @@ standard deviation of 15 % of nominal (seed 003 §3.6), truncated at their physi
 bounds (default [0, ∞): a stiffness or damping cannot be negative; at 15 % the bound
 sits 6.7 σ below the mean, so the truncation removes ~1e-11 of the mass). Each sample
 is one time-domain run of the hardware loop (``rig_loop.direct.DirectLoop``) on the
-rollers, through the campaign runner (``rig_studies.campaign.execute``: process pool,
+rollers, through the campaign runner (``rig_studies.executors.execute``: process pool,
 or Dask when a scheduler is given). Per run the indices of REFERENCE.md §3:
 
 - ``y_over_q`` — max |Y|/Q (Nadal, limit 0.8, seed 003 §3.5.3); Y is the lateral
@@ -51,7 +51,7 @@ from rig_loop.ensemble import parsed_once, run_direct, run_direct_many
 from rig_sim.core.rig_station import bogie_mass_kg
 from rig_sim.core.stability import critical_speed
 from rig_sim.core.vehicle import build_model, load_vehicle
-from rig_studies.campaign import execute, execute_batched
+from rig_studies.executors import execute, execute_batched
 from rig_studies.sensitivity import short_name, suspension_keys
 
 KMH = 3.6

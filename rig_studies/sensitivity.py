@@ -26,7 +26,7 @@ import numpy as np
 
 from rig_sim.core.stability import critical_speed
 from rig_sim.core.vehicle import Vehicle, load_vehicle
-from rig_studies.campaign import execute
+from rig_studies.executors import execute
 
 KMH = 3.6
 DEFAULT_V_MIN_MPS = 5.0

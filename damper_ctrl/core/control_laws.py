@@ -34,10 +34,11 @@ import math
 import numpy as np
 
 from damper_ctrl.core import kernels
-from damper_ctrl.core.mr_damper import ForceCurrentMap, MRDamperParams
+from damper_ctrl.core.mr_damper import ForceCurrentMap, ForceCurrentTables, MRDamperParams
 from damper_ctrl.core.velocity_estimator import DEFAULT_CUTOFF_HZ, VelocityEstimator
 
 STRATEGIES = ("skyhook", "groundhook", "hybrid", "passive_off", "passive_on", "constant")
+_ONE_ROW = np.ones(1, dtype=np.bool_)  # a controller alone is a batch of one row
 VARIANTS = ("on_off", "continuous")
 PASSIVE_ON_CURRENT_A = 1.0  # seed 000 §6.5: "passive-on ... constant applied current 1 A"
 
@@ -230,6 +231,24 @@ class SemiActiveController:
         self._constant = _check_number("constant_current_a", value, high=self.max_current_a)
 
     # -- the law ----------------------------------------------------------
+    def fixed_current_a(self) -> float | None:
+        """The current (A) of a fixed-current strategy (passive_off 0 A, passive_on,
+        constant), None for the feedback laws (skyhook, groundhook, hybrid)."""
+        return {
+            "passive_off": 0.0,
+            "passive_on": self.passive_on_current_a,
+            "constant": self._constant,
+        }.get(self._strategy)
+
+    @property
+    def caps_current(self) -> bool:
+        """The law's max current is below the damper's: its inverse is capped there."""
+        return self._cap_current
+
+    def force_current_tables(self) -> ForceCurrentTables:
+        """The force-to-current inverse as the compiled law takes it."""
+        return self._tables
+
     def effective_alpha(self) -> float:
         """Skyhook weight of the active strategy (1 skyhook, 0 groundhook, alpha hybrid)."""
         return {"skyhook": 1.0, "groundhook": 0.0}.get(self._strategy, self._alpha)
@@ -253,14 +272,12 @@ class SemiActiveController:
         self, v_carbody_m_s: np.ndarray, v_bogie_m_s: np.ndarray, stroke_rate_m_s: np.ndarray
     ) -> np.ndarray:
         """Current commands (A) from absolute and relative velocities (no estimator)."""
-        s = self._strategy
         n = self.n_dampers
-        if s == "passive_off":
-            return np.zeros(n)
-        if s == "passive_on":
-            return np.full(n, self.passive_on_current_a)
-        if s == "constant":
-            return np.full(n, self._constant)
+        fixed = self.fixed_current_a()
+        if fixed is not None:
+            out = np.empty((1, n))
+            kernels.fixed_current_rows(_ONE_ROW, np.array([fixed]), out)
+            return out[0]
         shape = (n,)
         rate = _vector(stroke_rate_m_s, shape)
         vc = _vector(v_carbody_m_s, shape)

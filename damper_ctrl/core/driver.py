@@ -79,6 +79,21 @@ class CurrentDriver:
             period_s=period_s,
         )
 
+    @property
+    def coil_step_gain(self) -> float:
+        """Fraction of the way to the target the coil current goes in one period."""
+        return self._gain
+
+    @property
+    def max_current_step_a(self) -> float:
+        """The slew limit over one period (A)."""
+        return self._max_step
+
+    @property
+    def last_command_time_s(self) -> float | None:
+        """When the newest accepted command arrived (None: no command yet)."""
+        return self._last_command_time
+
     def reset(self) -> None:
         """Zero currents, targets, counters and the watchdog."""
         n = self.n_dampers

@@ -134,6 +134,28 @@ def spencer_period(z, y, u, x_prev, v_prev, x1, v1, cmd_in, imax, m, cp, eh_pow,
 
 
 @njit(cache=True, error_model="numpy")
+def start_interpolation(first, x_prev, v_prev, x1, v1):
+    """A bank's first period interpolates from the present kinematics (no earlier call):
+    x_prev, v_prev = x1, v1 once, while ``first[0]``. The station (MRDamperBank.step)
+    and the fused ensemble loop both call it."""
+    if first[0]:
+        x_prev[:] = x1
+        v_prev[:] = v1
+        first[0] = False
+
+
+@njit(cache=True, error_model="numpy")
+def fixed_current_rows(fixed, fixed_current_a, out):
+    """out[r, :] = fixed_current_a[r] for the rows r whose law is a fixed current
+    (passive_off, passive_on, constant): SemiActiveController.update and the fused
+    ensemble loop both call it."""
+    for r in range(out.shape[0]):
+        if fixed[r]:
+            for i in range(out.shape[1]):
+                out[r, i] = fixed_current_a[r]
+
+
+@njit(cache=True, error_model="numpy")
 def driver_period(current, target, gain, max_step, imax):
     """Coil currents one period on: exact first-order lag, slew limit, saturation."""
     limited = max_step != math.inf
@@ -289,6 +311,8 @@ def warm_up() -> None:
     spencer_period(a, b, c, d, e, f, a.copy(), b.copy(), 1.0, 2, cp, np.ones(2), np.zeros(2))
     driver_period(a, b, 0.5, 1.0, 1.0)
     clip_count(a, 0.0, 1.0, b)
+    start_interpolation(np.ones(1, dtype=np.bool_), a.copy(), b.copy(), c, d)
+    fixed_current_rows(np.ones(1, dtype=np.bool_), np.ones(1), np.zeros((1, 2)))
     biquad(a, b, c, 1.0, 0.0, -1.0, 0.1, 0.1, d)
     tab = (1.0, 2, np.ones(3), np.zeros(3), np.ones(3), np.zeros(3), 2, np.ones(6), np.zeros(6))
     current_for_force(a, b, *tab, c)

@@ -25,7 +25,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -409,8 +409,9 @@ class MRDamperBank:
         self.z = np.zeros(n)
         self.y = np.zeros(n)  # Spencer internal displacement (m)
         self.u = np.zeros(n)  # Spencer filtered voltage (V)
-        self._x_prev: np.ndarray | None = None
+        self._x_prev = np.zeros(n)  # the previous call's kinematics (interpolation start)
         self._v_prev = np.zeros(n)
+        self._first_call = np.array([True])  # the first call starts at the present ones
         self.force_n = np.zeros(n)
 
     def step(
@@ -436,9 +437,7 @@ class MRDamperBank:
             )
         if not kernels.all_finite3(x1, v1, cmd):
             raise ValueError("step: non-finite stroke, stroke rate or current")
-        if self._x_prev is None:
-            self._x_prev = x1.copy()
-            self._v_prev = v1.copy()
+        kernels.start_interpolation(self._first_call, self._x_prev, self._v_prev, x1, v1)
         # fresh state arrays each call (callers may hold the previous ones)
         z = self.z.copy()
         force = np.empty(n)
@@ -458,10 +457,59 @@ class MRDamperBank:
         self.force_n = force
         return force.copy()
 
+    # ---------------------------------------------------------------------------
+    # quasi-static map and its inverse (for the controller)
+    # ---------------------------------------------------------------------------
 
-# ---------------------------------------------------------------------------
-# quasi-static map and its inverse (for the controller)
-# ---------------------------------------------------------------------------
+    def kernel_parameters(self) -> DamperKernelParameters:
+        """The bank's parameters as the compiled period kernels take them."""
+        unused = np.zeros(1)
+        if self._spencer:
+            return DamperKernelParameters(
+                self._cp, unused, unused, unused, self._eh_flat, self._imax, self.substeps, True
+            )
+        return DamperKernelParameters(
+            self._cp, self._alpha_c, self._a1_c, self._a2_c, unused, self._imax, self.substeps,
+            False,
+        )  # fmt: skip
+
+    def kernel_state(self) -> DamperKernelState:
+        """The live internal state (views: writing them sets the state)."""
+        return DamperKernelState(
+            self.z, self.y, self.u, self._x_prev, self._v_prev, self._first_call
+        )
+
+    def set_kernel_state(
+        self, z: np.ndarray, y: np.ndarray, u: np.ndarray, x_prev: np.ndarray, v_prev: np.ndarray
+    ) -> None:
+        """Take the state a compiled loop reached after one call or more (copies)."""
+        self.z, self.y, self.u = z.copy(), y.copy(), u.copy()
+        self._x_prev, self._v_prev = x_prev.copy(), v_prev.copy()
+        self._first_call = np.array([False])
+
+
+class DamperKernelParameters(NamedTuple):
+    """An MR damper bank as damper_ctrl.core.kernels' period functions take it."""
+
+    coefficients: np.ndarray  # flat model coefficients, sub-step first (MRDamperBank._pack)
+    alpha_n: np.ndarray  # large-scale model's yield polynomial (unused for Spencer)
+    a1_ns_per_m: np.ndarray
+    a2_s_per_m: np.ndarray
+    voltage_filter: np.ndarray  # Spencer's exp(-eta h k), k = 1..substeps (else unused)
+    max_current_a: float
+    substeps: int
+    spencer: bool
+
+
+class DamperKernelState(NamedTuple):
+    """An MR damper bank's internal state, one entry per damper."""
+
+    z: np.ndarray  # Bouc-Wen variable
+    y: np.ndarray  # Spencer internal displacement (m)
+    u: np.ndarray  # Spencer filtered voltage (V)
+    previous_stroke_m: np.ndarray
+    previous_stroke_rate_m_s: np.ndarray
+    first_call: np.ndarray  # (1,) bool: the next call starts the interpolation afresh
 
 
 def off_state_bank(damper: str, n_dampers: int, control_period_s: float) -> MRDamperBank:
@@ -550,10 +598,26 @@ class ForceCurrentMap:
         kernels.current_for_force(f, r, *self.kernel_tables(), out)
         return out.reshape(shape)
 
-    def kernel_tables(self) -> tuple:
+    def kernel_tables(self) -> ForceCurrentTables:
         """The inverse tables in the argument order of kernels.current_for_force."""
-        return (self._inv_dv, self._nv, self._f_lo, self._d_lo, self._span, self._d_span,
-                self._nf, self._inv_flat, self._inv_dj)  # fmt: skip
+        return ForceCurrentTables(self._inv_dv, self._nv, self._f_lo, self._d_lo, self._span,
+                                  self._d_span, self._nf, self._inv_flat, self._inv_dj)  # fmt: skip
+
+
+class ForceCurrentTables(NamedTuple):
+    """A damper's force-to-current inverse (ForceCurrentMap) as kernels.current_for_one
+    takes it: per stroke-rate row, the force range at 0 A .. I_max and, over that range,
+    the current at n_forces equal force levels (one padding row at the end)."""
+
+    inverse_rate_step_s_per_m: float
+    n_rates: int
+    force_at_zero_current_n: np.ndarray  # per rate row
+    force_at_zero_current_step_n: np.ndarray  # to the next row
+    force_span_n: np.ndarray  # force at I_max minus force at 0 A, per rate row
+    force_span_step_n: np.ndarray
+    n_forces: int
+    current_a: np.ndarray  # (n_rates + 1) x n_forces, flattened
+    current_step_a: np.ndarray  # to the next force level, flattened
 
 
 # ---------------------------------------------------------------------------

@@ -21,6 +21,7 @@ transposed direct form II, vectorised over channels. Deterministic.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -53,6 +54,16 @@ def tustin_coefficients(cutoff_hz: float, period_s: float) -> tuple[np.ndarray, 
     return b / a[0], a / a[0]
 
 
+class BiquadCoefficients(NamedTuple):
+    """y = b0 x + s1; s1 <- b1 x - a1 y + s2; s2 <- b2 x - a2 y (kernels.biquad)."""
+
+    b0: float
+    b1: float
+    b2: float
+    a1: float
+    a2: float
+
+
 class VelocityEstimator:
     """Band-limited integrator for ``n_channels`` acceleration signals (m/s^2 -> m/s)."""
 
@@ -73,6 +84,14 @@ class VelocityEstimator:
         """Zero the filter state."""
         self._s1 = np.zeros(self.n_channels)
         self._s2 = np.zeros(self.n_channels)
+
+    def filter_coefficients(self) -> BiquadCoefficients:
+        """The biquad as kernels.biquad takes it."""
+        return BiquadCoefficients(self._b0, self._b1, self._b2, self._a1, self._a2)
+
+    def filter_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The live filter state (s1, s2), one entry per channel (views)."""
+        return self._s1, self._s2
 
     def update(self, accel_m_s2: np.ndarray) -> np.ndarray:
         """Feed one sample of each channel (m/s^2); return the velocity estimates (m/s)."""

@@ -35,7 +35,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from scipy import linalg
@@ -84,6 +84,53 @@ class StateSnapshot:
     excitation_lateral_m: np.ndarray  # per wheelset
     excitation_cross_level_rad: np.ndarray  # per wheelset
     lateral_contact_force_n: np.ndarray  # per wheelset (both wheels), for Nadal Y/Q
+
+
+class KernelLayout(NamedTuple):
+    """Sizes of the compiled state at the current speed (rig_sim.core.kernels)."""
+
+    n_state: int  # N: positions, velocities and the creep/damper internal states
+    n_wheelsets: int
+    n_dof: int
+    substeps: int  # RK4 sub-steps per control period at this speed (effective_substeps)
+    substep_s: float
+    n_accel: int  # accelerometer channels: the bogie frames' first, then the carbody's
+    n_bogie_accel: int
+    excitation_active: bool
+    nonlinear_contact: bool
+
+
+class KernelState(NamedTuple):
+    """The live arrays one compiled control period reads and writes in place."""
+
+    augmented_state: np.ndarray  # [x, g_nl(x)], N + 2 nw
+    held_force_n: np.ndarray  # the damper forces of the period
+    held_generalised_force: np.ndarray  # -D^T F (n), written by each RK4 period
+    excitation_now: np.ndarray  # the roller inputs at the current distance (3 nw)
+
+
+class RunOperators(NamedTuple):
+    """The operators of a run at the current speed, as the compiled kernels take them
+    (kernels.rk4_period, kernels.sensor_values, kernels.contact_force)."""
+
+    scratch_state: np.ndarray  # xta, the RK4 stage buffer
+    minus_damper_map_t: np.ndarray  # -D^T
+    Eq: np.ndarray
+    Uz: np.ndarray
+    bias: np.ndarray
+    Bg: np.ndarray
+    Sacc: np.ndarray
+    Sg: np.ndarray
+    Dqv: np.ndarray
+    Z: np.ndarray
+    work: np.ndarray
+    rk4_weights: np.ndarray
+    Aa_csr: tuple
+    Wz_csr: tuple
+    Wr: np.ndarray
+    Ur: np.ndarray
+    gravitational_stiffness_n_per_m: np.ndarray
+    axle_load_n: np.ndarray
 
 
 _INTEGRATORS = ("exponential", "etd2", "rk4")
@@ -504,6 +551,45 @@ class RigSimulator:
         m = self._mats
         return (m["Aa"], m["Wz"], m["Eq"], m["Uz"], self._DT_neg, m["Bg"], m["Sacc"], self._Sg,
                 self._Dqv)  # fmt: skip
+
+    def kernel_layout(self) -> KernelLayout:
+        """The compiled state's sizes at the current speed (for the fused ensemble loop)."""
+        mats = self._mats
+        return KernelLayout(
+            n_state=self._N,
+            n_wheelsets=self._nw,
+            n_dof=self._n,
+            substeps=int(mats["substeps"]),
+            substep_s=float(mats["h"]),
+            n_accel=mats["Sacc"].shape[0],
+            n_bogie_accel=self._Sb.shape[0],
+            excitation_active=bool(self._exc_active),
+            nonlinear_contact=self.nonlinear_contact,
+        )
+
+    def kernel_state(self) -> KernelState:
+        """The live state arrays (views: writing them sets the state)."""
+        u_now = np.ravel(self._u_now)
+        return KernelState(self._xa, self._force, self._g_hold, u_now)
+
+    def run_operators(self) -> RunOperators:
+        """The operators at the current speed (shared, not copies: read only)."""
+        m = self._mats
+        return RunOperators(
+            self._xta, self._DT_neg, m["Eq"], m["Uz"], m["bias"], m["Bg"], m["Sacc"],
+            self._Sg, self._Dqv, self._Z, self._work_for(int(m["substeps"])), m["rk4_weights"],
+            m["Aa_csr"], m["Wz_csr"], m["Wr"], m["Ur"], self._kgy, self._W,
+        )  # fmt: skip
+
+    def resume_after(self, steps: int, distance_m: float, excitation_now: np.ndarray) -> None:
+        """Book-keeping after ``steps`` control periods advanced by a compiled loop on
+        :meth:`kernel_state`'s arrays: step index, time, distance (as accumulated one
+        step at a time) and the roller inputs reached."""
+        self.step_index += steps
+        self.time_s = self.step_index * self.control_period_s
+        self.distance_m = distance_m
+        if steps and self._exc_active:
+            self._u_now = np.array(excitation_now)
 
     def sensors(self) -> SensorReading:
         """Sensor values at the current step (accelerations with the force currently held)."""

@@ -294,105 +294,131 @@ def build_model(
     MR dampers) adds c_eq·DᵀD to C for linear analysis of an equivalent viscous MR damper;
     ``mr_equivalent_stiffness_n_per_m`` adds k_eq·DᵀD to K, the in-phase part of the
     damper's describing function, at the damper's own attachment points.
+
+    One assembler per stage, in this order (the order of the elements fixes the order of
+    the matrix sums, so it is kept): bodies, primary suspension, secondary suspension,
+    contacts.
     """
     if mr_equivalent_damping_ns_per_m is not None or mr_equivalent_stiffness_n_per_m:
         mr_dampers = True
-        c_eq, k_eq = mr_equivalent_damping_ns_per_m or 0.0, mr_equivalent_stiffness_n_per_m
-        if not math.isfinite(c_eq) or c_eq < 0:
-            raise ValueError(
-                f"mr_equivalent_damping_ns_per_m must be finite and >= 0, got {c_eq!r}"
-            )
-        if not math.isfinite(k_eq):  # may be < 0: the damper's inertia term m0 acts as -m0 w^2
-            raise ValueError(f"mr_equivalent_stiffness_n_per_m must be finite, got {k_eq!r}")
+        _check_equivalent_damper(mr_equivalent_damping_ns_per_m, mr_equivalent_stiffness_n_per_m)
     P = vehicle.params
 
     def g(key: str) -> float:
         return _resolved(P, key)
 
     topo = vehicle.topology
-    nb = topo["bogies"]
-    bodies: list[Body] = []
-    elements: list[SuspensionElement] = []
+    carbody = "carbody" if topo["carbody"] else None
+    bodies = [_carbody_body(g, topo)] if carbody else []
+    frames, groups, ws_layout = _bogie_frames(g, vehicle)
+    bodies += frames
+    ws_bodies = _wheelset_bodies(g, topo, ws_layout)
+    bodies += ws_bodies
+    ws_names = [b.name for b in ws_bodies]
+    elements = _primary_suspension(g, ws_names, ws_layout)
     maxwell: list[MaxwellElement] = []
     dampers: list[DamperInput] = []
-    r0 = g("wheelset.rolling_radius_m")
-    ws_dofs = tuple(topo["wheelset_dofs"])
+    if topo["bogies"] > 0:
+        _secondary_suspension(g, groups, carbody, mr_dampers, elements, maxwell, dampers)
+    return LateralModel(
+        bodies=tuple(bodies),
+        elements=tuple(elements),
+        maxwell_elements=tuple(maxwell),
+        contacts=_contacts(g, ws_names, topo["bogies"], carbody),
+        dampers=tuple(dampers),
+        name=vehicle.name,
+        equivalent_damper_damping_ns_per_m=float(mr_equivalent_damping_ns_per_m or 0.0),
+        equivalent_damper_stiffness_n_per_m=float(mr_equivalent_stiffness_n_per_m),
+    )
 
-    carbody = None
-    if topo["carbody"]:
-        carbody = "carbody"
-        bodies.append(
-            Body(
-                "carbody",
-                "carbody",
-                "carbody",
-                0.0,
-                g("carbody.cog_height_m"),
-                g("carbody.mass_kg"),
-                g("carbody.roll_inertia_kgm2"),
-                g("carbody.yaw_inertia_kgm2"),
-                tuple(d for d in DOF_KINDS if d in topo["carbody_dofs"]),
-            )
-        )
-    # wheelset groups: (frame body or None, frame x, list of wheelset x)
-    groups: list[tuple[str | None, float, str]] = []
+
+def _check_equivalent_damper(damping_ns_per_m: float | None, stiffness_n_per_m: float) -> None:
+    c_eq, k_eq = damping_ns_per_m or 0.0, stiffness_n_per_m
+    if not math.isfinite(c_eq) or c_eq < 0:
+        raise ValueError(f"mr_equivalent_damping_ns_per_m must be finite and >= 0, got {c_eq!r}")
+    if not math.isfinite(k_eq):  # may be < 0: the damper's inertia term m0 acts as -m0 w^2
+        raise ValueError(f"mr_equivalent_stiffness_n_per_m must be finite, got {k_eq!r}")
+
+
+def _carbody_body(g, topo: dict) -> Body:
+    return Body(
+        "carbody",
+        "carbody",
+        "carbody",
+        0.0,
+        g("carbody.cog_height_m"),
+        g("carbody.mass_kg"),
+        g("carbody.roll_inertia_kgm2"),
+        g("carbody.yaw_inertia_kgm2"),
+        tuple(d for d in DOF_KINDS if d in topo["carbody_dofs"]),
+    )
+
+
+def _bogie_frames(g, vehicle: Vehicle) -> tuple[list[Body], list, list]:
+    """The bogie frames, the wheelset groups (frame name or None, frame x, label) and
+    the wheelset layout (frame, x, label), front to rear."""
+    topo = vehicle.topology
+    nb = topo["bogies"]
     if nb == 0:
         nw = topo["wheelsets"]
         s = g("wheelset.spacing_m")
         xs = [(0.5 * (nw - 1) - i) * s for i in range(nw)]
-        groups.append((None, 0.0, ""))
-        ws_layout = [
+        layout = [
             (None, x, f"wheelset {i + 1}" if nw > 1 else "wheelset") for i, x in enumerate(xs)
         ]
-    else:
-        lb = g("bogie.semi_spacing_m")
-        a = g("bogie.semi_wheelbase_m")
-        bogie_names = ["front_bogie", "rear_bogie"][:nb] if nb == 2 else ["bogie"]
-        bogie_x = [lb, -lb] if nb == 2 else [0.0]
-        ws_layout = []
-        npb = topo["wheelsets_per_bogie"]
-        if npb not in _WS_POS:
-            raise ValueError(f"{vehicle.source}: topology.wheelsets_per_bogie must be 1, 2 or 3")
-        for bname, bx in zip(bogie_names, bogie_x, strict=True):
-            blabel = bname.replace("_", " ") + " frame"
-            bodies.append(
-                Body(
-                    bname,
-                    "bogie",
-                    blabel,
-                    bx,
-                    g("bogie.cog_height_m"),
-                    g("bogie.mass_kg"),
-                    g("bogie.roll_inertia_kgm2"),
-                    g("bogie.yaw_inertia_kgm2"),
-                    tuple(d for d in DOF_KINDS if d in topo["bogie_dofs"]),
-                )
-            )
-            offs = [(0.5 * (npb - 1) - i) * (2 * a / max(npb - 1, 1)) for i in range(npb)]
-            if npb == 1:
-                offs = [0.0]
-            for pos, off in zip(_WS_POS[npb], offs, strict=True):
-                ws_layout.append((bname, bx + off, f"{bname.replace('_', ' ')} {pos} wheelset"))
-            groups.append((bname, bx, blabel))
-    # wheelsets
-    ws_names = []
-    for i, (_frame, x, label) in enumerate(ws_layout):
-        name = f"wheelset_{i + 1}"
-        ws_names.append(name)
-        bodies.append(
+        return [], [(None, 0.0, "")], layout
+    lb = g("bogie.semi_spacing_m")
+    a = g("bogie.semi_wheelbase_m")
+    bogie_names = ["front_bogie", "rear_bogie"][:nb] if nb == 2 else ["bogie"]
+    bogie_x = [lb, -lb] if nb == 2 else [0.0]
+    npb = topo["wheelsets_per_bogie"]
+    if npb not in _WS_POS:
+        raise ValueError(f"{vehicle.source}: topology.wheelsets_per_bogie must be 1, 2 or 3")
+    frames, groups, layout = [], [], []
+    for bname, bx in zip(bogie_names, bogie_x, strict=True):
+        blabel = bname.replace("_", " ") + " frame"
+        frames.append(
             Body(
-                name,
-                "wheelset",
-                label,
-                x,
-                r0,
-                g("wheelset.mass_kg"),
-                1.0,  # wheelset roll is not a DOF
-                g("wheelset.yaw_inertia_kgm2"),
-                ws_dofs,
+                bname,
+                "bogie",
+                blabel,
+                bx,
+                g("bogie.cog_height_m"),
+                g("bogie.mass_kg"),
+                g("bogie.roll_inertia_kgm2"),
+                g("bogie.yaw_inertia_kgm2"),
+                tuple(d for d in DOF_KINDS if d in topo["bogie_dofs"]),
             )
         )
-    # primary suspension: per axle box, left and right
+        offs = [(0.5 * (npb - 1) - i) * (2 * a / max(npb - 1, 1)) for i in range(npb)]
+        if npb == 1:
+            offs = [0.0]
+        for pos, off in zip(_WS_POS[npb], offs, strict=True):
+            layout.append((bname, bx + off, f"{bname.replace('_', ' ')} {pos} wheelset"))
+        groups.append((bname, bx, blabel))
+    return frames, groups, layout
+
+
+def _wheelset_bodies(g, topo: dict, ws_layout: list) -> list[Body]:
+    return [
+        Body(
+            f"wheelset_{i + 1}",
+            "wheelset",
+            label,
+            x,
+            g("wheelset.rolling_radius_m"),
+            g("wheelset.mass_kg"),
+            1.0,  # wheelset roll is not a DOF
+            g("wheelset.yaw_inertia_kgm2"),
+            tuple(topo["wheelset_dofs"]),
+        )
+        for i, (_frame, x, label) in enumerate(ws_layout)
+    ]
+
+
+def _primary_suspension(g, ws_names: list[str], ws_layout: list) -> list[SuspensionElement]:
+    """Per axle box, left and right: springs and dampers in x, y, z; the yaw spring."""
+    elements = []
     dp = g("primary.semi_lateral_spacing_m")
     zp = g("primary.height_m")
     for name, (frame, x, _label) in zip(ws_names, ws_layout, strict=True):
@@ -426,110 +452,101 @@ def build_model(
                     "primary",
                 )
             )
-    # secondary suspension
-    if nb > 0:
-        ds = g("secondary.semi_lateral_spacing_m")
-        zs = g("secondary.height_m")
-        dd = g("secondary.lateral_damper_semi_spacing_m")
-        zd = g("secondary.lateral_damper_height_m")
-        dyd = g("secondary.yaw_damper_semi_spacing_m")
-        c_lat = g("secondary.lateral_damping_ns_per_m")
-        for bname, bx, _blabel in groups:
-            for side, sgn in (("left", 1.0), ("right", -1.0)):
-                pt = (bx, sgn * ds, zs)
-                for d, k, c in (
-                    (
-                        "x",
-                        "secondary.longitudinal_stiffness_n_per_m",
-                        "secondary.longitudinal_damping_ns_per_m",
-                    ),
-                    ("y", "secondary.lateral_stiffness_n_per_m", None),
-                    (
-                        "z",
-                        "secondary.vertical_stiffness_n_per_m",
-                        "secondary.vertical_damping_ns_per_m",
-                    ),
-                ):
-                    cv = g(c) if c else 0.0
-                    if g(k) or cv:
-                        elements.append(
-                            SuspensionElement(
-                                f"secondary_{d}_{bname}_{side}",
-                                bname,
-                                carbody,
-                                pt,
-                                d,
-                                g(k),
-                                cv,
-                                "secondary",
-                            )
-                        )
-                dpt = (bx, sgn * dd, zd)
-                if mr_dampers:
-                    dampers.append(DamperInput(f"{bname}_{side}", bname, carbody, dpt))
-                elif c_lat:
-                    elements.append(
-                        SuspensionElement(
-                            f"secondary_lateral_damper_{bname}_{side}",
-                            bname,
-                            carbody,
-                            dpt,
-                            "y",
-                            0.0,
-                            c_lat,
-                            "secondary_lateral_damper",
-                        )
-                    )
-                cyd = g("secondary.yaw_damper_damping_ns_per_m")
-                if cyd:
-                    ypt = (bx, sgn * dyd, zs)
-                    kyd = g("secondary.yaw_damper_series_stiffness_n_per_m")
-                    if math.isinf(kyd):
-                        elements.append(
-                            SuspensionElement(
-                                f"yaw_damper_{bname}_{side}",
-                                bname,
-                                carbody,
-                                ypt,
-                                "x",
-                                0.0,
-                                cyd,
-                                "yaw_damper",
-                            )
-                        )
-                    else:
-                        maxwell.append(
-                            MaxwellElement(
-                                f"yaw_damper_{bname}_{side}", bname, carbody, ypt, "x", kyd, cyd
-                            )
-                        )
-            if g("secondary.anti_roll_stiffness_nm_per_rad"):
+    return elements
+
+
+def _secondary_suspension(g, groups, carbody, mr_dampers, elements, maxwell, dampers) -> None:
+    """Per bogie side: the air springs, the lateral damper (or the MR damper's force input),
+    the yaw damper (a dashpot, or a Maxwell element with its series stiffness); per bogie
+    the anti-roll bar. Appends to ``elements``, ``maxwell`` and ``dampers`` in that order."""
+    ds = g("secondary.semi_lateral_spacing_m")
+    zs = g("secondary.height_m")
+    for bname, bx, _blabel in groups:
+        for side, sgn in (("left", 1.0), ("right", -1.0)):
+            elements += _secondary_springs(g, bname, carbody, (bx, sgn * ds, zs), side)
+            dpt = (bx, sgn * g("secondary.lateral_damper_semi_spacing_m"),
+                   g("secondary.lateral_damper_height_m"))  # fmt: skip
+            c_lat = g("secondary.lateral_damping_ns_per_m")
+            if mr_dampers:
+                dampers.append(DamperInput(f"{bname}_{side}", bname, carbody, dpt))
+            elif c_lat:
                 elements.append(
                     SuspensionElement(
-                        f"anti_roll_bar_{bname}",
+                        f"secondary_lateral_damper_{bname}_{side}",
                         bname,
                         carbody,
-                        (bx, 0.0, zs),
-                        "roll",
-                        g("secondary.anti_roll_stiffness_nm_per_rad"),
+                        dpt,
+                        "y",
                         0.0,
-                        "secondary",
+                        c_lat,
+                        "secondary_lateral_damper",
                     )
                 )
-    # contact
+            ypt = (bx, sgn * g("secondary.yaw_damper_semi_spacing_m"), zs)
+            _yaw_damper(g, f"yaw_damper_{bname}_{side}", bname, carbody, ypt, elements, maxwell)
+        if g("secondary.anti_roll_stiffness_nm_per_rad"):
+            elements.append(
+                SuspensionElement(
+                    f"anti_roll_bar_{bname}",
+                    bname,
+                    carbody,
+                    (bx, 0.0, zs),
+                    "roll",
+                    g("secondary.anti_roll_stiffness_nm_per_rad"),
+                    0.0,
+                    "secondary",
+                )
+            )
+
+
+def _secondary_springs(g, bname, carbody, pt, side) -> list[SuspensionElement]:
+    out = []
+    for d, k, c in (
+        (
+            "x",
+            "secondary.longitudinal_stiffness_n_per_m",
+            "secondary.longitudinal_damping_ns_per_m",
+        ),
+        ("y", "secondary.lateral_stiffness_n_per_m", None),
+        ("z", "secondary.vertical_stiffness_n_per_m", "secondary.vertical_damping_ns_per_m"),
+    ):
+        cv = g(c) if c else 0.0
+        if g(k) or cv:
+            out.append(
+                SuspensionElement(
+                    f"secondary_{d}_{bname}_{side}", bname, carbody, pt, d, g(k), cv, "secondary"
+                )
+            )
+    return out
+
+
+def _yaw_damper(g, name, bname, carbody, pt, elements, maxwell) -> None:
+    """A yaw damper: a dashpot when its series stiffness is infinite, else a Maxwell element."""
+    cyd = g("secondary.yaw_damper_damping_ns_per_m")
+    if not cyd:
+        return
+    kyd = g("secondary.yaw_damper_series_stiffness_n_per_m")
+    if math.isinf(kyd):
+        elements.append(SuspensionElement(name, bname, carbody, pt, "x", 0.0, cyd, "yaw_damper"))
+    else:
+        maxwell.append(MaxwellElement(name, bname, carbody, pt, "x", kyd, cyd))
+
+
+def _contacts(g, ws_names: list[str], n_bogies: int, carbody) -> tuple[ContactElement, ...]:
+    """One wheel-roller contact per wheelset; a negative axle load means "from the masses"."""
     axle_load = g("contact.axle_load_n")
     if axle_load < 0:
         total = g("wheelset.mass_kg") * len(ws_names)
-        if nb:
-            total += g("bogie.mass_kg") * nb
+        if n_bogies:
+            total += g("bogie.mass_kg") * n_bogies
         if carbody:
             total += g("carbody.mass_kg")
         axle_load = total * GRAVITY_MPS2 / len(ws_names)
-    contacts = tuple(
+    return tuple(
         ContactElement(
             wheelset=name,
             conicity=g("contact.conicity"),
-            rolling_radius_m=r0,
+            rolling_radius_m=g("wheelset.rolling_radius_m"),
             semi_contact_distance_m=g("wheelset.semi_contact_distance_m"),
             longitudinal_creep_n=g("contact.longitudinal_creep_n"),
             lateral_creep_n=g("contact.lateral_creep_n"),
@@ -540,14 +557,4 @@ def build_model(
             nominal_contact_angle_rad=g("contact.nominal_contact_angle_rad"),
         )
         for name in ws_names
-    )
-    return LateralModel(
-        bodies=tuple(bodies),
-        elements=tuple(elements),
-        maxwell_elements=tuple(maxwell),
-        contacts=contacts,
-        dampers=tuple(dampers),
-        name=vehicle.name,
-        equivalent_damper_damping_ns_per_m=float(mr_equivalent_damping_ns_per_m or 0.0),
-        equivalent_damper_stiffness_n_per_m=float(mr_equivalent_stiffness_n_per_m),
     )

@@ -7,17 +7,9 @@ import math
 import pytest
 
 from rig_loop.composition import NODES
-from rig_studies.campaign import (
-    Scenario,
-    comparable,
-    excitation_with_seed,
-    execute,
-    expand,
-    run_campaign,
-    scenario_from_dict,
-    static_wheel_load_n,
-    write_table,
-)
+from rig_studies.campaign import comparable, expand, run_campaign, static_wheel_load_n, write_table
+from rig_studies.executors import execute
+from rig_studies.scenario import Scenario, excitation_with_seed, scenario_from_dict
 
 TINY = {
     "name": "tiny",
@@ -202,7 +194,7 @@ def test_fig25_effect_on_the_demo_vehicle():
     as the MR current rises (13.25 g at 0 A to 10.1 g at 0.8 A, ratio 0.76). On
     sun2013_15dof (rig, 350 km/h, grounded damper) measured 26.0 → 17.9 m/s² from 0 to
     1.5 A (−31 %, 2026-12-17, the demo's settings); asserted < −15 % and monotone."""
-    from rig_studies.report import fig25_effect
+    from rig_studies.report_tables import fig25_effect
 
     result = run_campaign(_fig25_scenario("sun2013_15dof"), progress=False)
     (effect,) = fig25_effect(result.rows)
@@ -217,7 +209,7 @@ def test_fig25_effect_reversed_by_the_stiff_damper():
     (8 kN yield at 1 A) stiffens the secondary suspension and destabilises the carbody
     mode, so on high_speed_train at 350 km/h RMS *rises* with current (measured +47 %,
     0.428 → 0.629 g, 2026-12-12, with a 3 mm kick); asserted > +25 %."""
-    from rig_studies.report import fig25_effect
+    from rig_studies.report_tables import fig25_effect
 
     stiff = {node: {"damper": "railway_secondary_lateral_stiff"} for node in NODES}
     sc = _fig25_scenario("high_speed_train", initial_wheelset_lateral_m=0.003, overrides=stiff)

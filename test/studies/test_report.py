@@ -6,7 +6,9 @@ import re
 
 import pytest
 
-from rig_studies.report import PLOTS, SECTIONS, fig25_effect
+from rig_studies.report import SECTIONS
+from rig_studies.report_plots import PLOTS
+from rig_studies.report_tables import fig25_effect
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -64,7 +66,7 @@ def _check_report(path):
 
 def test_small_study_report_has_every_section_and_plot(tmp_path):
     from rig_cli.demo import run_study
-    from rig_studies.campaign import scenario_from_dict
+    from rig_studies.scenario import scenario_from_dict
 
     sc = scenario_from_dict(
         {

@@ -13,8 +13,8 @@ import pytest
 from rig_cli.demo import study_inputs
 from rig_sim.core.vehicle import build_model, load_vehicle
 from rig_studies.bifurcation import _model, damper_describing_function
-from rig_studies.campaign import scenario_from_dict
 from rig_studies.random_track import jump_critical_speed
+from rig_studies.scenario import scenario_from_dict
 from rig_studies.seed000_evidence import (
     damper_card,
     fig25_check,
@@ -143,7 +143,8 @@ def test_every_number_of_the_demo_inputs_has_a_source_or_reason():
 def test_summary_prints_describing_function_beside_viscous():
     """Defect 3: the summary dropped k_eq (703 km/h viscous beside a nonlinear 100-152)."""
     from rig_studies.bifurcation import LinearModel
-    from rig_studies.report import StudyResult, critical_speed_lines
+    from rig_studies.report import StudyResult
+    from rig_studies.report_tables import critical_speed_lines
 
     on = ("passive_on", 1.0, 0.002, 4.9, 5e4)
     lin = [
