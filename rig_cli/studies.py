@@ -80,13 +80,21 @@ def register(subparsers: Any) -> None:
         metavar="A_high,W_low",
         help="also time-domain indices through a surrogate (seed 002 Table 1)",
     )
-    p.add_argument("--train", type=int, default=48, help="LHS runs per time-domain index")
-    p.add_argument("--duration", type=float, default=2.0, help="simulated seconds per run")
-    p.add_argument("--surrogate", choices=("auto", "gp", "quadratic"), default="auto")
+    p.add_argument(
+        "--train", type=int, default=300, help="LHS runs per time-domain index (seed 002: 300)"
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=5.0,
+        help="simulated seconds per time-domain run (5 s: 556 m at 400 km/h, 347 m at 250)",
+    )
+    p.add_argument("--surrogate", choices=("auto", "gp", "svr", "quadratic"), default="auto")
     p.add_argument(
         "--log-output",
         action="store_true",
-        help="surrogate and Sobol indices of ln(index) instead of the index",
+        help="surrogate and Sobol indices of ln(index) for every output (default: ln A_high, "
+        "W_low as it is; global_sensitivity.LOG_OUTPUT)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_sensitivity)
@@ -233,9 +241,12 @@ def _sensitivity(args: argparse.Namespace) -> int:
         for output in [o.strip() for o in args.time_domain.split(",") if o.strip()]:
             if output not in ("A_high", "W_low"):
                 raise ValueError(f"--time-domain takes A_high and/or W_low, got {output!r}")
-            sobols.append(_time_domain_sobol(args, output, vehicle_name, out, sched, gparts, data))
+            sobol = _time_domain_sobol(args, output, vehicle_name, out, sched, gparts, data)
+            if sobol is not None:  # withheld below Q2_MIN: no bars in the plot either
+                sobols.append(sobol)
         if sobols:
             gs.plot_indices(sobols, out / "sobol_indices.png")
+        if gparts:
             parts.append(_global_markdown(sobols, gparts))
     (out / "report.md").write_text("\n\n".join(parts) + "\n", encoding="utf-8")
     (out / "results.json").write_text(json.dumps(data, indent=1, default=_json_default))
@@ -321,6 +332,7 @@ def _time_domain_sobol(args, output: str, vehicle_name: str, out: Path, sched,
     """Sobol indices of a time-domain response (A_high or W_low) through a surrogate
     trained on batched runs, with its cross-validation."""
     from rig_studies import global_sensitivity as gs
+    from rig_studies.surrogates import Q2_MIN
 
     scenario, metric = gs.default_time_scenarios(
         args.duration, vehicle_name, parse_overrides(args.overrides)
@@ -332,7 +344,7 @@ def _time_domain_sobol(args, output: str, vehicle_name: str, out: Path, sched,
         n_train=args.train,
         duration_s=args.duration,
         surrogate=args.surrogate,
-        log_output=args.log_output,
+        log_output=True if args.log_output else None,
         seed=args.seed,
         scheduler=sched,
         max_workers=args.workers,
@@ -340,31 +352,21 @@ def _time_domain_sobol(args, output: str, vehicle_name: str, out: Path, sched,
     )
     png = f"surrogate_cv_{output}.png"
     gs.plot_cv(st, out / png)
-    gparts += [
-        f"**{output}** scenario: " + ", ".join(f"{k} = {v}" for k, v in st.scenario.items()),
-        "",
-        "| surrogate | folds | CV Q² | CV RMSE |",
-        "|---|---|---|---|",
-        *[
-            f"| {cv.surrogate} | {cv.folds} | {cv.q2:.3f} | {cv.rmse:.4g} |"
-            for cv in st.cv.values()
-        ],
-        "",
-        f"Chosen: {st.cv[st.chosen].surrogate}; {len(st.values)} runs in {st.wall_time_s:.1f} s.",
-        "",
-        f"![surrogate CV {output}]({png})",
-        "",
-    ]
-    gparts += gs.sobol_table(st.sobol)
+    gparts += gs.surrogate_section(st) + [f"![surrogate CV and learning curve {output}]({png})", ""]
+    q2 = st.cv[st.chosen].q2
     data[f"sobol_{output}"] = {
-        "sobol": st.sobol.as_dict(),
+        "sobol": st.sobol.as_dict() if st.trusted else None,
+        "withheld": None if st.trusted else f"CV Q² {q2:.3f} < {Q2_MIN}",
         "design": st.design,
         "values": st.values,
         "chosen": st.chosen,
         "cv": {k: {"q2": v.q2, "rmse": v.rmse} for k, v in st.cv.items()},
+        "learning_curve": st.learning_curve,
+        "inert": st.inert,
     }
-    print(f"Sobol, {output} via {st.chosen}: Q2 = {st.cv[st.chosen].q2:.3f}")
-    return st.sobol
+    verdict = "indices" if st.trusted else f"indices withheld (below {Q2_MIN})"
+    print(f"Sobol, {output} via {st.chosen}: Q2 = {q2:.3f}; {verdict}")
+    return st.sobol if st.trusted else None
 
 
 def _global_markdown(sobols: list, gparts: list[str]) -> str:

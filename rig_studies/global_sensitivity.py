@@ -12,10 +12,10 @@ SALib would add a dependency for the same estimator.
   (:func:`critical_speed_indices`), ~30 ms per evaluation.
 - Time-domain indices (EN 14363 A_high at high conicity and speed, lateral Sperling
   W_low at low conicity, seed 002 Table 1) through a surrogate fitted on a Latin
-  hypercube design of hardware-loop runs (:func:`time_domain_indices`): a Gaussian
-  process (anisotropic RBF kernel, marginal-likelihood hyper-parameters) or a quadratic
-  response surface, whichever has the better k-fold cross-validated Q²; the Sobol
-  indices are then estimated on the surrogate.
+  hypercube design of hardware-loop runs (:func:`time_domain_indices`, 300 runs as in
+  seed 002 §2.3): a Gaussian process, an SVR or a quadratic response surface
+  (rig_studies.surrogates), whichever has the better k-fold cross-validated Q²; the
+  Sobol indices are then estimated on the surrogate, and withheld below Q2_MIN.
 
 Parameters are sampled uniformly over the Table 2 ranges, on the linear scale. Table 2
 values are applied to the per-element keys of the vehicle YAML (primary per axle box,
@@ -31,7 +31,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import stats
 from scipy.stats import qmc
 
 from rig_sim.core.stability import critical_speed
@@ -39,6 +39,13 @@ from rig_sim.core.vehicle import load_vehicle
 from rig_studies.executors import execute, execute_batched
 from rig_studies.reliability import Scenario, run_time_domain_many
 from rig_studies.sensitivity import short_name
+from rig_studies.surrogates import (
+    Q2_MIN,
+    SURROGATES,
+    CrossValidation,
+    cross_validate,
+    learning_curve,
+)
 
 KMH = 3.6
 
@@ -270,129 +277,6 @@ def critical_speed_indices(
 # ------------------------------------------------------------------ surrogates
 
 
-class QuadraticSurface:
-    """Full quadratic response surface in the unit-cube inputs (least squares)."""
-
-    name = "quadratic response surface"
-
-    def _features(self, X: np.ndarray) -> np.ndarray:
-        X = np.atleast_2d(X)
-        n, d = X.shape
-        cols = [np.ones(n)] + [X[:, i] for i in range(d)]
-        cols += [X[:, i] * X[:, j] for i in range(d) for j in range(i, d)]
-        return np.column_stack(cols)
-
-    def fit(self, X: np.ndarray, y: np.ndarray) -> QuadraticSurface:
-        F = self._features(X)
-        self.coef_, *_ = np.linalg.lstsq(F, np.asarray(y, float), rcond=None)
-        return self
-
-    def predict(self, X: np.ndarray) -> np.ndarray:
-        return self._features(X) @ self.coef_
-
-
-class GaussianProcess:
-    """GP regression, anisotropic squared-exponential kernel plus noise; hyper-parameters
-    (length scales, signal and noise variance on the standardised output) by maximising
-    the log marginal likelihood (L-BFGS-B, a few starts)."""
-
-    name = "Gaussian process (RBF-ARD)"
-
-    def __init__(self, restarts: int = 3, seed: int = 0) -> None:
-        self.restarts = restarts
-        self.seed = seed
-
-    @staticmethod
-    def _kernel(X1, X2, ell, sf2):
-        d2 = (((X1[:, None, :] - X2[None, :, :]) / ell) ** 2).sum(-1)
-        return sf2 * np.exp(-0.5 * d2)
-
-    def _nlml(self, theta, X, y):
-        d = X.shape[1]
-        ell, sf2, sn2 = np.exp(theta[:d]), np.exp(theta[d]), np.exp(theta[d + 1]) + 1e-8
-        K = self._kernel(X, X, ell, sf2) + sn2 * np.eye(len(X))
-        try:
-            L = np.linalg.cholesky(K)
-        except np.linalg.LinAlgError:
-            return 1e10
-        a = np.linalg.solve(L.T, np.linalg.solve(L, y))
-        return float(0.5 * y @ a + np.log(np.diag(L)).sum() + 0.5 * len(X) * math.log(2 * math.pi))
-
-    def fit(self, X: np.ndarray, y: np.ndarray) -> GaussianProcess:
-        X = np.atleast_2d(np.asarray(X, float))
-        y = np.asarray(y, float)
-        self.mu_, self.sd_ = float(y.mean()), float(y.std() or 1.0)
-        ys = (y - self.mu_) / self.sd_
-        d = X.shape[1]
-        rng = np.random.default_rng(self.seed)
-        best = None
-        bounds = [(math.log(0.03), math.log(30.0))] * d + [
-            (math.log(1e-2), math.log(1e2)),
-            (math.log(1e-6), math.log(1.0)),
-        ]
-        for r in range(self.restarts):
-            x0 = np.concatenate(
-                [
-                    np.full(d, math.log(0.5))
-                    if r == 0
-                    else rng.uniform(math.log(0.1), math.log(3.0), d),
-                    [0.0, math.log(1e-2)],
-                ]
-            )
-            opt = optimize.minimize(self._nlml, x0, args=(X, ys), method="L-BFGS-B", bounds=bounds)
-            if best is None or opt.fun < best.fun:
-                best = opt
-        th = best.x
-        self.ell_, self.sf2_, self.sn2_ = np.exp(th[:d]), np.exp(th[d]), np.exp(th[d + 1]) + 1e-8
-        K = self._kernel(X, X, self.ell_, self.sf2_) + self.sn2_ * np.eye(len(X))
-        L = np.linalg.cholesky(K)
-        self.alpha_ = np.linalg.solve(L.T, np.linalg.solve(L, ys))
-        self.X_ = X
-        return self
-
-    def predict(self, X: np.ndarray) -> np.ndarray:
-        X = np.atleast_2d(np.asarray(X, float))
-        out = np.empty(len(X))
-        for s in range(0, len(X), 4096):  # chunks keep the kernel matrix small
-            out[s : s + 4096] = (
-                self._kernel(X[s : s + 4096], self.X_, self.ell_, self.sf2_) @ self.alpha_
-            )
-        return self.mu_ + self.sd_ * out
-
-
-SURROGATES: dict[str, Callable[[], object]] = {"gp": GaussianProcess, "quadratic": QuadraticSurface}
-
-
-@dataclass
-class CrossValidation:
-    surrogate: str
-    folds: int
-    q2: float  # 1 − PRESS/SS (1 = perfect, ≤ 0 = no better than the mean)
-    rmse: float
-    predictions: np.ndarray
-
-
-def cross_validate(
-    make: Callable[[], object], X: np.ndarray, y: np.ndarray, folds: int = 5, seed: int = 0
-) -> CrossValidation:
-    """k-fold cross-validation (shuffled folds): Q² and RMSE of the held-out predictions."""
-    X, y = np.asarray(X, float), np.asarray(y, float)
-    n = len(y)
-    folds = min(folds, n)
-    idx = np.random.default_rng(seed).permutation(n)
-    pred = np.empty(n)
-    for f in range(folds):
-        test = idx[f::folds]
-        train = np.setdiff1d(idx, test)
-        pred[test] = make().fit(X[train], y[train]).predict(X[test])
-    ss = float(((y - y.mean()) ** 2).sum())
-    press = float(((y - pred) ** 2).sum())
-    name = getattr(make(), "name", str(make))
-    return CrossValidation(
-        name, folds, 1 - press / ss if ss > 0 else math.nan, math.sqrt(press / n), pred
-    )
-
-
 # ---------------------------------------------------------- time-domain indices
 
 
@@ -409,6 +293,15 @@ class SurrogateStudy:
     sobol: SobolResult
     scenario: dict
     wall_time_s: float = 0.0
+    learning_curve: list[tuple[int, float]] = field(default_factory=list)  # (n, CV Q²)
+    log_output: bool = False  # the surrogate fits ln(index)
+    inert: list[str] = field(default_factory=list)  # sampled keys that do not reach the loop
+
+    @property
+    def trusted(self) -> bool:
+        """The chosen surrogate's CV Q² reaches Q2_MIN: its indices may be read."""
+        q2 = self.cv[self.chosen].q2
+        return math.isfinite(q2) and q2 >= Q2_MIN
 
 
 def _time_points(chunk: list[tuple]) -> list[dict]:
@@ -417,9 +310,18 @@ def _time_points(chunk: list[tuple]) -> list[dict]:
     return run_time_domain_many([params for params, _scenario in chunk], chunk[0][1])
 
 
+# Fit ln(index) by default where the index spans an order of magnitude: A_high runs from
+# ~2 m/s² (stable) to ~40 (hunting) over Table 2; W_low stays within 2.2-2.6. Measured on
+# 300 runs x 5 s: GP CV Q² 0.83 on A_high, 0.91 on ln A_high; 0.98 on W_low either way.
+LOG_OUTPUT = {"A_high": True, "W_low": False}
+
+# training sizes of the learning curve (plus the full design)
+LEARNING_SIZES = (50, 100, 150, 200, 250)
+
+
 # seed 002 Table 1: W_low at 250 km/h and conicity 0.03, A_high at 400 km/h and 0.52
 def default_time_scenarios(
-    duration_s: float = 2.0,
+    duration_s: float = 5.0,
     vehicle: str = "high_speed_train",
     overrides: Mapping[str, float] | None = None,
 ):
@@ -467,13 +369,13 @@ def time_domain_indices(
     scenario=None,
     metric: str | None = None,
     ranges: Mapping[str, tuple[float, float]] | None = None,
-    n_train: int = 48,
+    n_train: int = 300,
     n_sobol: int = 4096,
     folds: int = 5,
     surrogate: str = "auto",
     seed: int = 0,
-    duration_s: float = 2.0,
-    log_output: bool = False,
+    duration_s: float = 5.0,
+    log_output: bool | None = None,
     scheduler=None,
     max_workers: int | None = None,
     progress: bool = False,
@@ -481,8 +383,11 @@ def time_domain_indices(
     """LHS design of ``n_train`` hardware-loop runs → surrogate (GP or quadratic, chosen
     by k-fold Q² when ``surrogate="auto"``) → Sobol indices on the surrogate.
     ``log_output`` fits (and decomposes the variance of) ln(index): a hunting index that
-    jumps by an order of magnitude between stable and hunting runs is smoother in log."""
+    jumps by an order of magnitude between stable and hunting runs is smoother in log.
+    None: :data:`LOG_OUTPUT` of the output."""
 
+    if log_output is None:
+        log_output = LOG_OUTPUT.get(output, False)
     ranges = dict(TABLE2 if ranges is None else ranges)
     if scenario is None:
         scenario, default_metric = default_time_scenarios(duration_s)[output]
@@ -514,6 +419,7 @@ def time_domain_indices(
     names = list(SURROGATES) if surrogate == "auto" else [surrogate]
     cv = {s: cross_validate(SURROGATES[s], Uo, yo, folds, seed) for s in names}
     chosen = max(cv, key=lambda s: -math.inf if math.isnan(cv[s].q2) else cv[s].q2)
+    curve = learning_curve(SURROGATES[chosen], Uo, yo, LEARNING_SIZES + (len(yo),), folds, seed)
     model = SURROGATES[chosen]().fit(Uo, yo)
     sob = sobol_indices_of(
         model.predict,
@@ -528,7 +434,18 @@ def time_domain_indices(
         f"RMSE = {cv[chosen].rmse:.3g}; {int((~ok).sum())} non-finite runs dropped"
     )
     return SurrogateStudy(
-        output, metric, X, y, cv, chosen, sob, scenario.as_dict(), time.perf_counter() - t0
+        output,
+        metric,
+        X,
+        y,
+        cv,
+        chosen,
+        sob,
+        scenario.as_dict(),
+        time.perf_counter() - t0,
+        curve,
+        log_output,
+        inert_parameters(scenario, metric, ranges),
     )
 
 
@@ -568,24 +485,36 @@ def plot_indices(results: Sequence[SobolResult], path, title: str = "") -> None:
 
 
 def plot_cv(study: SurrogateStudy, path) -> None:
-    """Cross-validated predictions against the hardware-loop values, per surrogate."""
+    """Cross-validated predictions against the hardware-loop values, per surrogate, and
+    the chosen surrogate's learning curve (CV Q² against the number of training runs)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = np.isfinite(study.values)
-    y = study.values[ok]
-    fig, ax = plt.subplots(figsize=(5.5, 5))
+    ok = np.isfinite(study.values) & (study.values > 0 if study.log_output else True)
+    y = np.log(study.values[ok]) if study.log_output else study.values[ok]
+    label = f"ln {study.metric}" if study.log_output else study.metric
+    fig, (ax, lc) = plt.subplots(1, 2, figsize=(10.5, 4.8))
     for cv in study.cv.values():
-        ax.plot(y, cv.predictions, "o", ms=4, label=f"{cv.surrogate}: Q² = {cv.q2:.3f}")
+        ax.plot(y, cv.predictions, "o", ms=3, label=f"{cv.surrogate}: Q² = {cv.q2:.3f}")
     lim = [float(y.min()), float(y.max())]
     ax.plot(lim, lim, "k--", lw=1, label="y = x")
-    ax.set_xlabel(f"{study.metric}, hardware-loop run")
-    ax.set_ylabel(f"{study.metric}, {next(iter(study.cv.values())).folds}-fold CV prediction")
+    ax.set_xlabel(f"{label}, hardware-loop run")
+    ax.set_ylabel(f"{label}, {next(iter(study.cv.values())).folds}-fold CV prediction")
     ax.set_title(f"Surrogate cross-validation — {study.output}")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
+    if study.learning_curve:
+        n, q2 = zip(*study.learning_curve, strict=True)
+        lc.plot(n, q2, "o-", label=study.cv[study.chosen].surrogate)
+    lc.axhline(Q2_MIN, color="r", ls="--", lw=1, label=f"Q² = {Q2_MIN} (indices withheld below)")
+    lc.set_xlabel("training runs")
+    lc.set_ylabel("CV Q²")
+    lc.set_ylim(min(0.0, *(q for _, q in study.learning_curve)) if study.learning_curve else 0, 1)
+    lc.set_title("Learning curve")
+    lc.grid(True, alpha=0.3)
+    lc.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -612,3 +541,81 @@ def sobol_table(r: SobolResult) -> list[str]:
         lines.append(f"\n_{note}_")
     lines.append("")
     return lines
+
+
+# seed 002 §2.3 on Fig. 2a, in its own words (the bar heights are not given as numbers)
+SEED002_FIG2A = {
+    "W_low": {"Kpx": "sensitive", "Kpy": "not named", "Cyd": "sensitive",
+              "Kyd": "most sensitive", "Csy": "sensitive"},
+    "A_high": {"Kpx": "insensitive", "Kpy": "insensitive", "Cyd": "insensitive",
+               "Kyd": "highly sensitive", "Csy": "insensitive"},
+}  # fmt: skip
+
+
+def inert_parameters(scenario, metric: str, ranges: Mapping[str, tuple[float, float]]):
+    """The sampled keys whose two ends of range give the same index to the last bit, the
+    others at mid-range: parameters the loop does not contain (e.g. C_sy, the passive
+    lateral damper the MR dampers replace). 2 runs per key."""
+    mid = {k: 0.5 * (lo + hi) for k, (lo, hi) in ranges.items()}
+    sets = [{**mid, key: end} for key in ranges for end in ranges[key]]
+    values = [o.get(metric, math.nan) for o in run_time_domain_many(sets, scenario)]
+    return [key for i, key in enumerate(ranges) if values[2 * i] == values[2 * i + 1]]
+
+
+def surrogate_section(st: SurrogateStudy) -> list[str]:
+    """Markdown for one time-domain output: the CV table and learning curve, then the
+    Sobol indices beside seed 002 Fig. 2a, or, below Q2_MIN, why they are withheld."""
+    q2 = st.cv[st.chosen].q2
+    lines = [
+        f"**{st.output}** ({'ln ' if st.log_output else ''}{st.metric}) scenario: "
+        + ", ".join(f"{k} = {v}" for k, v in st.scenario.items()),
+        "",
+        "| surrogate | folds | CV Q² | CV RMSE |",
+        "|---|---|---|---|",
+        *[
+            f"| {cv.surrogate} | {cv.folds} | {cv.q2:.3f} | {cv.rmse:.4g} |"
+            for cv in st.cv.values()
+        ],
+        "",
+        f"Chosen: {st.cv[st.chosen].surrogate}; {len(st.values)} runs in {st.wall_time_s:.1f} s. "
+        "Learning curve (training runs: CV Q²): "
+        + ", ".join(f"{n}: {q:.3f}" for n, q in st.learning_curve)
+        + ".",
+        "",
+    ]
+    if not st.trusted:
+        return lines + [
+            f"**Sobol indices withheld**: the best surrogate's CV Q² is {q2:.3f}, below "
+            f"{Q2_MIN}; it explains too little of the held-out runs for its variance "
+            "decomposition to mean anything. More training runs (`--train`) help while the "
+            "learning curve still rises; longer runs (`--duration`) while the index itself "
+            "is still settling.",
+            "",
+        ]
+    lines += sobol_table(st.sobol)
+    ours = {short_name(n): (st.sobol.total_order[i], st.sobol.total_ci[i])
+            for i, n in enumerate(st.sobol.names)}  # fmt: skip
+    seed = SEED002_FIG2A.get(st.output, {})
+    lines += [
+        f"Side by side with seed 002 Fig. 2a ({st.output}):",
+        "",
+        "| parameter | ours S_Ti [95 % CI] | ours rank | seed 002 Fig. 2a |",
+        "|---|---|---|---|",
+    ]
+    ranked = [short_name(n) for n in st.sobol.ranking()]
+    for name, (s, ci) in ours.items():
+        lines.append(f"| {name} | {s:.3f} [{ci[0]:.3f}, {ci[1]:.3f}] | {ranked.index(name) + 1} "
+                     f"| {seed.get(name, '—')} |")  # fmt: skip
+    for key in st.inert:
+        why = (
+            " On the rig the secondary lateral dampers are the MR dampers, which take the "
+            "passive damper's place"
+            if key == "secondary.lateral_damping_ns_per_m"
+            else ""
+        )
+        lines.append(
+            f"\n_{short_name(key)} (`{key}`) does not reach the loop: both ends of its range "
+            f"give the same index to the last bit.{why}; its S_Ti is 0 by construction, not "
+            "a finding about the vehicle._"
+        )
+    return lines + [""]

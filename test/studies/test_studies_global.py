@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from rig_studies import global_sensitivity as gs
+from rig_studies import surrogates as sg
+from rig_studies.sensitivity import short_name as short
 
 PI = math.pi
 ISHIGAMI_TOL = 0.02  # absolute, at n = 4096 (5 seeds seen within 0.0025)
@@ -62,19 +64,72 @@ def test_quadratic_surface_exact_and_gp_accurate():
     rng = np.random.default_rng(0)
     X = rng.random((40, 3))
     y = 1 + X[:, 0] - 2 * X[:, 1] ** 2 + 0.5 * X[:, 0] * X[:, 2]
-    cvq = gs.cross_validate(gs.QuadraticSurface, X, y, folds=5)
+    cvq = sg.cross_validate(sg.QuadraticSurface, X, y, folds=5)
     assert cvq.q2 > 0.999999
     y2 = np.sin(3 * X[:, 0]) + X[:, 1]
-    cvg = gs.cross_validate(gs.GaussianProcess, X, y2, folds=5)
+    cvg = sg.cross_validate(sg.GaussianProcess, X, y2, folds=5)
     assert cvg.q2 > 0.95
-    cvq2 = gs.cross_validate(gs.QuadraticSurface, X, y2, folds=5)
+    cvq2 = sg.cross_validate(sg.QuadraticSurface, X, y2, folds=5)
     assert cvq2.q2 < cvg.q2  # sin(3x) is not quadratic: the GP must do better
+
+
+def test_svr_fits_a_smooth_response():
+    rng = np.random.default_rng(0)
+    X = rng.random((80, 3))
+    y = np.sin(3 * X[:, 0]) + X[:, 1]
+    assert sg.cross_validate(sg.SupportVectorRegression, X, y, folds=5).q2 > 0.9
+
+
+def test_learning_curve_rises_with_the_training_runs():
+    rng = np.random.default_rng(2)
+    X = rng.random((120, 3))
+    y = np.sin(4 * X[:, 0]) * np.cos(2 * X[:, 1]) + 0.3 * X[:, 2]
+    curve = sg.learning_curve(sg.GaussianProcess, X, y, (10, 30, 120), folds=5)
+    assert [n for n, _ in curve] == [10, 30, 120]
+    assert curve[0][1] < curve[-1][1] and curve[-1][1] > 0.95
+
+
+def _study(q2: float) -> gs.SurrogateStudy:
+    names = list(gs.TABLE2)
+    total = np.array([0.1, 0.2, 0.05, 0.7, 0.0])
+    sobol = gs.SobolResult(names, total * 0.8, total, np.zeros((5, 2)), np.zeros((5, 2)), 64,
+                           448, "A_high (surrogate)")  # fmt: skip
+    cv = {"gp": sg.CrossValidation("gp", 5, q2, 0.1, np.zeros(3))}
+    return gs.SurrogateStudy("A_high", "en14363_rms_mps2", np.zeros((3, 5)), np.ones(3), cv,
+                             "gp", sobol, {"speed_kmh": 400.0}, 1.0, [(50, q2)],
+                             inert=["secondary.lateral_damping_ns_per_m"])  # fmt: skip
+
+
+def test_report_withholds_indices_from_a_surrogate_below_q2_min():
+    low = "\n".join(gs.surrogate_section(_study(sg.Q2_MIN - 0.01)))
+    assert "Sobol indices withheld" in low and "S_Ti [95 % CI]" not in low
+    high = "\n".join(gs.surrogate_section(_study(0.9)))
+    assert "Sobol indices withheld" not in high
+    assert "seed 002 Fig. 2a" in high and "| Kyd | 0.700" in high and "highly sensitive" in high
+    assert "Csy (`secondary.lateral_damping_ns_per_m`) does not reach the loop" in high
+
+
+@pytest.mark.slow
+def test_time_domain_surrogates_earn_their_indices():
+    """Seed 002 §2.3's design: 300 LHS runs over the full Table 2 ranges at seed 002's
+    conicities, both responses above Q2_MIN; A_high led by K_yd as in seed 002 Fig. 2a;
+    W_low's leading three are seed 002's sensitive set less C_sy, which the rig's MR
+    dampers replace (found inert by the study itself)."""
+    a = gs.time_domain_indices("A_high", log_output=True, max_workers=2)
+    w = gs.time_domain_indices("W_low", max_workers=2)
+    for st in (a, w):
+        assert len(st.values) >= 300 and st.trusted, (st.output, st.cv[st.chosen].q2)
+        assert st.inert == ["secondary.lateral_damping_ns_per_m"], (st.output, st.inert)
+        assert st.learning_curve[-1][0] == 300
+    assert a.sobol.ranking()[0] == "secondary.yaw_damper_series_stiffness_n_per_m"
+    top3 = {short(k) for k in w.sobol.ranking()[:3]}
+    assert top3 == {"Kpx", "Cyd", "Kyd"}
 
 
 def test_cross_validation_detects_noise():
     rng = np.random.default_rng(1)
     X = rng.random((30, 2))
-    cv = gs.cross_validate(gs.QuadraticSurface, X, rng.normal(size=30), folds=5)
+    cv = sg.cross_validate(sg.QuadraticSurface, X, rng.normal(size=30), folds=5)
     assert cv.q2 < 0.2
 
 
@@ -95,6 +150,6 @@ def test_critical_speed_indices_yaw_damper_stiffness_dominates():
 @pytest.mark.slow
 def test_time_domain_surrogate_runs():
     st = gs.time_domain_indices("A_high", n_train=16, n_sobol=256, duration_s=1.5, folds=4)
-    assert set(st.cv) == {"gp", "quadratic"}
+    assert set(st.cv) == {"gp", "svr", "quadratic"}
     assert st.sobol.first_order.shape == (5,)
     assert np.isfinite(st.values).sum() >= 10
