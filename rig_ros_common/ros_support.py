@@ -541,6 +541,12 @@ def run_node(make_node, name: str, args: list[str] | None = None) -> int:
     except CONFIG_ERRORS as error:  # an invalid parameter or configuration file: say which
         rclpy.try_shutdown()
         return report_config_error(name, error)
+    except Exception:
+        # Ctrl-C while the node creates its publishers: rclpy's handler has shut the
+        # context down, so the next create_* raises RCLError ("context is invalid")
+        if not rclpy.ok():
+            return 0
+        raise
     try:
         # which domain and DDS configuration: what an external node must match (README);
         # inside the try: a Ctrl-C during rclpy's first log call (slow) is a clean stop

@@ -3,9 +3,11 @@
 rmw_fastrtps's own LOCALHOST setup binds 0.0.0.0 and the LAN addresses; the node
 executables run with the shipped profile instead (ros_support.default_to_localhost,
 config/dds/fastdds_localhost.xml). One real rig_sim process: every socket it holds is on
-127.0.0.1, shared memory is used to exchange data with a peer started the ordinary way
-(this test process: plain LOCALHOST, no profile), and the rules that decide when the
-profile applies are checked one by one.
+127.0.0.1, it exchanges data with a peer started the ordinary way (this test process:
+plain LOCALHOST, no profile) and maps no Fast DDS shared memory (a process killed while
+creating its shared-memory port left a segment that hung the next participant's start:
+the profile's comment), and the rules that decide when the profile applies are checked
+one by one.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import pytest
 from rig_ros_common import ros_support
 
 LOOPBACK = ("127.0.0.1", "::1")
-SHM_SEGMENT = re.compile(r"/dev/shm/fastrtps_([0-9a-f]{16})$")
+SHM_SEGMENT = re.compile(r"/dev/shm/(?:sem\.)?fastrtps_(port\d+\w*|[0-9a-f]{16})$")
 
 
 def socket_addresses(pid: int) -> list[str]:
@@ -31,7 +33,8 @@ def socket_addresses(pid: int) -> list[str]:
 
 
 def shm_segments(pid: int) -> set[str]:
-    """The Fast DDS shared-memory data segments ``pid`` has mapped (its own and its peers')."""
+    """The Fast DDS shared-memory segments ``pid`` has mapped: data segments and ports,
+    its own and its peers'."""
     maps = Path(f"/proc/{pid}/maps").read_text().splitlines()
     return {m.group(1) for line in maps if (m := SHM_SEGMENT.search(line))}
 
@@ -41,7 +44,7 @@ def host(address: str) -> str:
 
 
 @pytest.mark.skipif(shutil.which("ss") is None, reason="needs ss (iproute2)")
-def test_rig_sim_binds_loopback_only_and_exchanges_data_over_shared_memory(ros_env):
+def test_rig_sim_binds_loopback_only_and_maps_no_shared_memory(ros_env):
     rclpy = pytest.importorskip("rclpy", reason="needs the sourced workspace (./rig test)")
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -58,14 +61,12 @@ def test_rig_sim_binds_loopback_only_and_exchanges_data_over_shared_memory(ros_e
         # ready: rig_sim in the graph and its diagnostics reached us (data both ways:
         # samples to us, acknowledgements back, as the /diagnostics QoS is reliable)
         deadline = time.monotonic() + STARTUP_CEILING_S
-        while not (diagnostics and len(shm_segments(rig.pid)) >= 2):
+        while not diagnostics:
             assert rig.poll() is None, f"rig_sim exited with {rig.returncode}"
-            assert time.monotonic() < deadline, (
-                f"no diagnostics or shared memory: {len(diagnostics)} messages, "
-                f"segments {shm_segments(rig.pid)}"
-            )
+            assert time.monotonic() < deadline, "no diagnostics from rig_sim"
             rclpy.spin_once(node, timeout_sec=0.2)
         addresses = socket_addresses(rig.pid)
+        segments = shm_segments(rig.pid)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -73,6 +74,7 @@ def test_rig_sim_binds_loopback_only_and_exchanges_data_over_shared_memory(ros_e
     assert addresses, "rig_sim holds no socket at all: ss saw none"
     outside = [a for a in addresses if host(a) not in LOOPBACK]
     assert not outside, f"rig_sim sockets off loopback: {outside} (all: {addresses})"
+    assert not segments, f"rig_sim mapped Fast DDS shared memory: {segments}"
     assert codes == [0]
 
 
