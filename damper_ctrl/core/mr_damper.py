@@ -437,7 +437,8 @@ class MRDamperBank:
             )
         if not kernels.all_finite3(x1, v1, cmd):
             raise ValueError("step: non-finite stroke, stroke rate or current")
-        kernels.start_interpolation(self._first_call, self._x_prev, self._v_prev, x1, v1)
+        if self._first_call[0]:  # (the check here keeps the dispatch off the hot path)
+            kernels.start_interpolation(self._first_call, self._x_prev, self._v_prev, x1, v1)
         # fresh state arrays each call (callers may hold the previous ones)
         z = self.z.copy()
         force = np.empty(n)
