@@ -57,9 +57,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "rig_sim = rig_sim.node:main",
-            "damper_ctrl = damper_ctrl.nodes.controller_node:main",
-            "current_driver = damper_ctrl.nodes.driver_node:main",
+            "rig_sim = rig_cli.nodes:rig_sim",
+            "damper_ctrl = rig_cli.nodes:damper_ctrl",
+            "current_driver = rig_cli.nodes:current_driver",
             "rig_bringup = rig_ros.bringup:main",
             "rigctl = rig_cli.main:main",
         ],

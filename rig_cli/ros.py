@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 import time
 
@@ -191,10 +190,10 @@ def cmd_record(args: argparse.Namespace) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from rig_ros.recorder import RecorderNode, RecorderOptions
-    from rig_ros_common.ros_support import default_to_localhost, spin_nodes
+    from rig_ros_common.ros_support import default_to_localhost, init_ros, spin_nodes
 
     default_to_localhost()
-    rclpy.init()
+    init_ros()  # SIGINT and SIGTERM end the spin; the file is closed in order either way
     options = RecorderOptions(
         topics=args.topics or list(DEFAULT_RECORD_TOPICS),
         duration_s=args.duration,
@@ -214,7 +213,6 @@ def cmd_record(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
         print(f"rigctl record: {args.file}: {error.strerror}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, lambda *_: setattr(node, "stop_requested", True))
     try:
         spin_nodes([node], node.context, node.finished)
     except (KeyboardInterrupt, ExternalShutdownException):

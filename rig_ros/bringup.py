@@ -251,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init()
+    ros.init_ros()  # Ctrl-C ends the spin between callbacks (ros_support.StopSignals)
     try:
         return run_in_process(values, args.namespace, started=started)
     except (KeyboardInterrupt, ExternalShutdownException):

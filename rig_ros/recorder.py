@@ -84,7 +84,6 @@ class RecorderNode(Node):
         self.progress_pub = None
         self.acknowledged = (0, -1)  # (run_id, step) last published
         self.finished = Future()
-        self.stop_requested = False
         self.first_message_wall: float | None = None
         self.give_up_wall = time.monotonic() + options.wait_s + options.duration_s
         self.warn_wall = time.monotonic() + options.wait_s
@@ -211,9 +210,7 @@ class RecorderNode(Node):
         self.writer.maybe_checkpoint()
         if self.finished.done():
             return
-        if self.stop_requested:
-            self.finished.set_result(0)
-        elif self.options.duration_s:
+        if self.options.duration_s:
             if self.first_message_wall is None:
                 if now > self.give_up_wall:
                     self.finished.set_result(0)

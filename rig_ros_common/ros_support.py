@@ -32,6 +32,7 @@ from rig_common.config_errors import (
 from rig_common.config_errors import report as report_config_error
 from rig_common.parameter_spec import ParamSpec, parse_cpu_list
 from rig_common.resources import config_dir
+from rig_common.stop_signals import STOP_SIGNALS
 from rig_ros_common.recording import damper_force_of_cdr
 
 # Loop topics (sensors, commands, forces): reliable, so lock-step never loses a step;
@@ -431,6 +432,15 @@ def _with_info(subscription) -> bool:
     return subscription._callback_type is not Subscription.CallbackType.MessageOnly
 
 
+def init_ros(args: list[str] | None = None) -> None:
+    """rclpy.init without rclpy's signal handlers; SIGINT/SIGTERM go to STOP_SIGNALS."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    STOP_SIGNALS.install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+
 def spin_node(node, finished=None) -> int:
     """Spin ``node`` until ``finished`` (a Future whose result is the exit code) completes
     or the context shuts down (Ctrl-C); returns the exit code."""
@@ -439,8 +449,9 @@ def spin_node(node, finished=None) -> int:
 
 def spin_nodes(nodes, context, finished=None, drained=None, drain_timeout_s: float = 10.0) -> int:
     """Spin ``nodes`` on the executor ``RIG_EXECUTOR`` names (:func:`executor_kind`) until
-    ``finished`` completes or the context shuts down, then on until ``drained()`` is true
-    (at most ``drain_timeout_s``); returns ``finished``'s result (0 if it never completed).
+    ``finished`` completes, the context shuts down or a stop signal arrives (STOP_SIGNALS),
+    then, unless stopped by a signal, on until ``drained()`` is true (at most
+    ``drain_timeout_s``); returns ``finished``'s result (0 if it never completed).
     """
     import time
 
@@ -461,15 +472,20 @@ def spin_nodes(nodes, context, finished=None, drained=None, drain_timeout_s: flo
     for node in nodes:
         executor.add_node(node)
     finished.add_done_callback(lambda _: executor.wake())
+    stop = STOP_SIGNALS
     try:
+        stop.spinning(executor.wake)
         if lane is not None:
             lane.start()
-        while context.ok() and not finished.done():
+        while context.ok() and not finished.done() and not stop.requested:
             executor.spin_once(timeout_sec=0.2)
         deadline = time.monotonic() + drain_timeout_s
-        while drained is not None and not drained() and time.monotonic() < deadline:
+        while drained is not None and not stop.requested and not drained():
+            if time.monotonic() >= deadline:
+                break
             executor.spin_once(timeout_sec=0.01)
     finally:
+        stop.spinning(None)
         if lane is not None:
             lane.stop()
         for node in nodes:
@@ -529,10 +545,13 @@ def run_node(make_node, name: str, args: list[str] | None = None) -> int:
     except CONFIG_ERRORS as error:
         return report_config_error(name, error)
     try:
-        rclpy.init(args=args)
+        init_ros(args)
     except Exception as error:  # rcl's RCLError: arguments or a parameter file it rejects
         print(f"{name}: {rcl_error_line(error)}", file=sys.stderr, flush=True)
         return 2
+    if STOP_SIGNALS.requested:  # Ctrl-C during the imports or the checks: a clean stop
+        rclpy.try_shutdown()
+        return 0
     try:
         node = make_node()
     except KeyboardInterrupt:  # Ctrl-C while still starting up
@@ -542,9 +561,10 @@ def run_node(make_node, name: str, args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         return report_config_error(name, error)
     except Exception:
-        # Ctrl-C while the node creates its publishers: rclpy's handler has shut the
-        # context down, so the next create_* raises RCLError ("context is invalid")
-        if not rclpy.ok():
+        # Ctrl-C while the node creates its entities: the KeyboardInterrupt can surface
+        # as another exception from inside rclpy's C++ (pybind11 converts it)
+        if STOP_SIGNALS.requested or not rclpy.ok():
+            rclpy.try_shutdown()
             return 0
         raise
     try:
@@ -555,7 +575,7 @@ def run_node(make_node, name: str, args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     except Exception:
-        if not rclpy.ok():  # a callback racing the Ctrl-C shutdown (e.g. a late publish)
+        if STOP_SIGNALS.requested or not rclpy.ok():  # a callback racing the Ctrl-C stop
             return 0
         raise
     finally:

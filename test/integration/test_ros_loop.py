@@ -35,8 +35,12 @@ def _thread_cpus(pid: int) -> set[frozenset[int]]:
     return cpus
 
 
-def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, watcher):
+@pytest.mark.parametrize("executor", ["lane", "rclpy"])
+def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, watcher, executor):
+    """Bit for bit, on the default subscription lane and on rclpy's own executor
+    (RIG_EXECUTOR, rig_ros_common.ros_support.spin_nodes)."""
     n_steps = 300
+    ros_env = {**ros_env, "RIG_EXECUTOR": executor}
     first_cpu, last_cpu = min(os.sched_getaffinity(0)), max(os.sched_getaffinity(0))
     loop = LoopProcesses(
         tmp_path,
