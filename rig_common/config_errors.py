@@ -25,6 +25,7 @@ import yaml
 EXIT_CONFIG_ERROR = 2
 
 _UNSET = object()
+UNSET = _UNSET  # ConfigError(value=UNSET): no value to show (a missing key, a rule across keys)
 
 
 class ConfigError(ValueError):

@@ -7,13 +7,17 @@ and the check that ``config/rig.yaml`` states exactly these defaults.
 
 from __future__ import annotations
 
-import math
+import functools
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BeforeValidator, ConfigDict, Field, TypeAdapter
 
 from rig_common.config_errors import ConfigError, load_mapping, unknown_key
+from rig_common.config_schema import number as _number
+from rig_common.config_schema import validate_value
 
 
 @dataclass(frozen=True)
@@ -31,35 +35,47 @@ class ParamSpec:
     def validate(self, value: Any, source: str = "") -> Any:
         """Return ``value`` (ints widened to float for float parameters, and to text where
         ``int_as_text``) or raise ConfigError (a ValueError) naming ``source``, the
-        parameter, the value and the rule."""
+        parameter, the value and the rule (the schema of :meth:`schema`)."""
+        return validate_value(self.schema(), value, self.name, source)
 
-        def bad(rule: str) -> ConfigError:
-            return ConfigError(rule, source=source, key=self.name, value=value)
+    def schema(self) -> TypeAdapter:
+        """This parameter's type, range, choices and check as a pydantic validator."""
+        return _parameter_schema(self)
 
-        expected = type(self.default)
-        if self.int_as_text and isinstance(value, int) and not isinstance(value, bool):
-            value = str(value)  # cpu_affinity: 1 in YAML or -p cpu_affinity:=1
-        if expected is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
-            raise bad(f"expected {_TYPE_NAMES.get(expected, expected.__name__)}")
-        if isinstance(value, float) and not math.isfinite(value):
-            raise bad("must be finite")
-        if self.minimum is not None and value < self.minimum:
-            raise bad(f"below the minimum {self.minimum}")
-        if self.maximum is not None and value > self.maximum:
-            raise bad(f"above the maximum {self.maximum}")
-        if self.choices and value not in self.choices:
-            raise bad(f"must be one of {', '.join(self.choices)}")
-        if self.check is not None:
-            try:
-                self.check(value)
-            except ValueError as error:
-                raise bad(str(error)) from None
+
+@functools.cache
+def _parameter_schema(spec: ParamSpec) -> TypeAdapter:
+    kind = type(spec.default)
+    constraints: list[Any] = []
+    if kind is float:
+        constraints.append(BeforeValidator(_number))
+        constraints.append(Field(strict=False, allow_inf_nan=False))
+    if spec.int_as_text:
+        constraints.append(BeforeValidator(_int_as_text))
+    if spec.minimum is not None:
+        constraints.append(Field(ge=spec.minimum))
+    if spec.maximum is not None:
+        constraints.append(Field(le=spec.maximum))
+    annotation: Any = Literal[spec.choices] if spec.choices else kind
+    if spec.check is not None:
+        constraints.append(AfterValidator(_checked(spec.check)))
+    return TypeAdapter(
+        Annotated[(annotation, *constraints)] if constraints else annotation,
+        config=ConfigDict(strict=True),
+    )
+
+
+def _int_as_text(value: Any) -> Any:
+    """cpu_affinity: ``1`` in YAML or ``-p cpu_affinity:=1`` is the text "1"."""
+    return str(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
+def _checked(check: Callable[[Any], None]) -> Callable[[Any], Any]:
+    def run(value: Any) -> Any:
+        check(value)
         return value
 
-
-_TYPE_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "text"}
+    return run
 
 
 def resolve(

@@ -12,12 +12,13 @@ from typing import Any
 from damper_ctrl.core.controller_station import PARAMETERS as CONTROLLER_PARAMETERS
 from damper_ctrl.core.driver_station import PARAMETERS as DRIVER_PARAMETERS
 from damper_ctrl.core.mr_damper import off_state_bank
+from rig_common.config_files import NODE_NAMES
 from rig_common.parameter_spec import ROS_NODE_PARAMETERS, node_section, resolve
 from rig_common.resources import config_dir
 from rig_sim.core.rig_station import PARAMETERS as RIG_PARAMETERS
 from rig_sim.core.rig_station import RigStation, build_rig_station
 
-NODES = ("rig_sim", "damper_ctrl", "current_driver")
+NODES = NODE_NAMES
 NODE_PARAMETERS = {
     "rig_sim": RIG_PARAMETERS,
     "damper_ctrl": CONTROLLER_PARAMETERS,

@@ -36,8 +36,9 @@ import numpy as np
 from damper_ctrl.core import kernels
 from damper_ctrl.core.mr_damper import ForceCurrentMap, ForceCurrentTables, MRDamperParams
 from damper_ctrl.core.velocity_estimator import DEFAULT_CUTOFF_HZ, VelocityEstimator
+from rig_common.config_files import STRATEGIES as CONTROL_STRATEGIES
 
-STRATEGIES = ("skyhook", "groundhook", "hybrid", "passive_off", "passive_on", "constant")
+STRATEGIES = CONTROL_STRATEGIES  # the names a scenario file accepts too
 _ONE_ROW = np.ones(1, dtype=np.bool_)  # a controller alone is a batch of one row
 VARIANTS = ("on_off", "continuous")
 PASSIVE_ON_CURRENT_A = 1.0  # seed 000 §6.5: "passive-on ... constant applied current 1 A"

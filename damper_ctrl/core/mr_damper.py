@@ -31,9 +31,11 @@ import numpy as np
 
 from damper_ctrl.core import kernels
 from rig_common.config_errors import load_yaml
+from rig_common.config_files import MR_DAMPER_MODELS, mr_damper_file
+from rig_common.config_schema import validate_config
 from rig_common.resources import resolve_config
 
-MODELS = ("spencer1997", "large_scale")
+MODELS = MR_DAMPER_MODELS
 
 # ---------------------------------------------------------------------------
 # parameters
@@ -119,11 +121,6 @@ def _poly(coeffs: tuple[float, ...], x: np.ndarray | float) -> np.ndarray | floa
     return acc
 
 
-_SPENCER_KEYS = {f.name for f in SpencerCoefficients.__dataclass_fields__.values()}
-_LARGE_KEYS = {f.name for f in LargeScaleCoefficients.__dataclass_fields__.values()}
-_POLY_KEYS = ("alpha_n", "a1_ns_per_m", "a2_s_per_m")
-
-
 def large_scale_yield(params: MRDamperParams, current_a: float) -> tuple[float, float]:
     """(yield force alpha(I) z_max in N, pre-yield stiffness alpha(I) A in N/m) of a
     large-scale set (seed 000 Eq. 6.1-6.2): the slope of alpha z at z = 0 is alpha A."""
@@ -134,172 +131,32 @@ def large_scale_yield(params: MRDamperParams, current_a: float) -> tuple[float, 
     return alpha * params.z_max, alpha * c.A
 
 
-def _fail(where: str, key: str, value: Any, why: str) -> ValueError:
-    return ValueError(f"{where}: invalid {key}={value!r}: {why}")
-
-
-def _finite(where: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(where, key, value, "expected a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise _fail(where, key, value, "must be finite")
-    return v
-
-
 def params_from_dict(data: dict[str, Any], where: str = "<dict>") -> MRDamperParams:
-    """Build and validate :class:`MRDamperParams` from a parsed YAML mapping.
-
-    Raises ValueError naming the offending key and value (and ``where``, the file).
-    """
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: top level must be a mapping, got {type(data).__name__}")
-    allowed_top = {
-        "name",
-        "model",
-        "description",
-        "source",
-        "command",
-        "max_stroke_rate_m_s",
-        "default_substeps",
-        "parameters",
-        "driver",
-        "notes",
-    }
-    for key in data:
-        if key not in allowed_top:
-            raise _fail(where, key, data[key], f"unknown key; allowed: {sorted(allowed_top)}")
-    model = data.get("model")
-    if model not in MODELS:
-        raise _fail(where, "model", model, f"must be one of {MODELS}")
-    name = str(data.get("name", Path(where).stem))
-    command = data.get("command")
-    if not isinstance(command, dict) or set(command) != {"unit", "max"}:
-        raise _fail(where, "command", command, "expected a mapping with keys unit and max")
-    unit = command["unit"]
-    expected_unit = "V" if model == "spencer1997" else "A"
-    if unit != expected_unit:
-        raise _fail(where, "command.unit", unit, f"model {model} is driven in {expected_unit}")
-    max_cmd = _finite(where, "command.max", command["max"])
-    if max_cmd <= 0:
-        raise _fail(where, "command.max", max_cmd, "must be > 0")
-    vmax = _finite(where, "max_stroke_rate_m_s", data.get("max_stroke_rate_m_s", 0.5))
-    if vmax <= 0:
-        raise _fail(where, "max_stroke_rate_m_s", vmax, "must be > 0")
-    sub = data.get("default_substeps", 20)
-    if isinstance(sub, bool) or not isinstance(sub, int) or sub < 1:
-        raise _fail(where, "default_substeps", sub, "must be an integer >= 1")
-    par = data.get("parameters")
-    if not isinstance(par, dict):
-        raise _fail(where, "parameters", par, "expected a mapping")
-    keys = _SPENCER_KEYS if model == "spencer1997" else _LARGE_KEYS
-    for key in par:
-        if key not in keys:
-            raise _fail(where, f"parameters.{key}", par[key], f"unknown for model {model}")
-    for key in sorted(keys):
-        if key not in par:
-            raise _fail(where, f"parameters.{key}", None, f"missing (model {model})")
-    vals: dict[str, Any] = {}
-    for key in keys:
-        raw = par[key]
-        if key in _POLY_KEYS:
-            seq = raw if isinstance(raw, list) else [raw]
-            if not seq:
-                raise _fail(where, f"parameters.{key}", raw, "empty polynomial")
-            vals[key] = tuple(_finite(where, f"parameters.{key}", v) for v in seq)
-        else:
-            vals[key] = _finite(where, f"parameters.{key}", raw)
-
-    coeffs: SpencerCoefficients | LargeScaleCoefficients
-    if model == "spencer1997":
-        coeffs = SpencerCoefficients(**vals)
-        _validate_spencer(coeffs, where)
+    """:class:`MRDamperParams` from a parsed YAML mapping, validated by the schema
+    (rig_common.config_files.mr_damper_file); ConfigError naming ``where``, key, value, rule."""
+    section = validate_config(mr_damper_file(data), data, where)
+    values = section.parameters.model_dump()
+    coefficients: SpencerCoefficients | LargeScaleCoefficients
+    if section.model == "spencer1997":
+        coefficients = SpencerCoefficients(**values)
     else:
-        coeffs = LargeScaleCoefficients(**vals)
-        _validate_large(coeffs, max_cmd, vmax, where)
-    driver = None
-    if data.get("driver") is not None:
-        d = data["driver"]
-        keys_d = set(DriverSettings.__dataclass_fields__)
-        if not isinstance(d, dict) or set(d) != keys_d:
-            raise _fail(where, "driver", d, f"expected a mapping with keys {sorted(keys_d)}")
-        dv = {k: _finite(where, f"driver.{k}", d[k]) for k in keys_d}
-        for k, v in dv.items():
-            if v < 0 or (v == 0 and k != "time_constant_s"):
-                raise _fail(where, f"driver.{k}", v, "must be > 0 (time constant >= 0)")
-        driver = DriverSettings(**dv)
+        polynomials = {
+            key: tuple(values.pop(key)) for key in ("alpha_n", "a1_ns_per_m", "a2_s_per_m")
+        }
+        coefficients = LargeScaleCoefficients(**values, **polynomials)
+    driver = section.driver
     return MRDamperParams(
-        name=name,
-        model=model,
-        max_current_a=max_cmd,
-        command_unit=unit,
-        max_stroke_rate_m_s=vmax,
-        coefficients=coeffs,
+        name=section.name or Path(where).stem,
+        model=section.model,
+        max_current_a=section.command.max,
+        command_unit=section.command.unit,
+        max_stroke_rate_m_s=section.max_stroke_rate_m_s,
+        coefficients=coefficients,
         source=where,
-        default_substeps=sub,
-        driver=driver,
-        notes=dict(data.get("notes") or {}),
+        default_substeps=section.default_substeps,
+        driver=None if driver is None else DriverSettings(**driver.model_dump()),
+        notes=dict(section.notes),
     )
-
-
-def _validate_bw(where: str, gamma: float, beta: float, A: float, n: float) -> None:
-    if A <= 0:
-        raise _fail(where, "parameters.A", A, "must be > 0")
-    if n < 1:
-        raise _fail(where, "parameters.n", n, "must be >= 1")
-    if gamma + beta <= 0:
-        raise _fail(where, "parameters.gamma+beta", gamma + beta, "must be > 0 (bounded z)")
-    if gamma < abs(beta):
-        # the linearly-implicit step needs a non-negative hysteretic decay term
-        raise _fail(where, "parameters.gamma", gamma, f"must be >= |beta| = {abs(beta)}")
-
-
-def _validate_spencer(c: SpencerCoefficients, where: str) -> None:
-    for key in ("c0a_ns_per_m", "c1a_ns_per_m", "eta_per_s"):
-        if getattr(c, key) <= 0:
-            raise _fail(where, f"parameters.{key}", getattr(c, key), "must be > 0")
-    for key in ("c0b_ns_per_m_v", "c1b_ns_per_m_v", "alpha_a_n_per_m", "alpha_b_n_per_m_v"):
-        if getattr(c, key) < 0:
-            raise _fail(where, f"parameters.{key}", getattr(c, key), "must be >= 0")
-    for key in ("k0_n_per_m", "k1_n_per_m"):
-        if getattr(c, key) < 0:
-            raise _fail(where, f"parameters.{key}", getattr(c, key), "must be >= 0")
-    if c.alpha_b_n_per_m_v + c.c0b_ns_per_m_v + c.c1b_ns_per_m_v <= 0:
-        raise _fail(where, "parameters.alpha_b_n_per_m_v", c.alpha_b_n_per_m_v, "no voltage effect")
-    _validate_bw(where, c.gamma_per_m2, c.beta_per_m2, c.A, c.n)
-
-
-def _validate_large(c: LargeScaleCoefficients, imax: float, vmax: float, where: str) -> None:
-    grid = np.linspace(0.0, imax, 201)
-    for key in ("alpha_n", "a1_ns_per_m", "a2_s_per_m"):
-        values = np.asarray(_poly(getattr(c, key), grid))
-        if np.any(values < 0):
-            bad = float(grid[np.argmin(values)])
-            raise _fail(where, f"parameters.{key}", getattr(c, key), f"negative at {bad:.3f} A")
-    for key in ("alpha_n", "a1_ns_per_m"):
-        values = np.asarray(_poly(getattr(c, key), grid))
-        if np.any(np.diff(values) < 0):
-            raise _fail(
-                where, f"parameters.{key}", getattr(c, key), f"must not decrease on [0, {imax}] A"
-            )
-    if c.p <= 0:
-        raise _fail(where, "parameters.p", c.p, "must be > 0")
-    for key in ("k0_n_per_m", "m0_kg"):
-        if getattr(c, key) < 0:
-            raise _fail(where, f"parameters.{key}", getattr(c, key), "must be >= 0")
-    # shear thinning must keep c0(v) v non-decreasing in v up to the design rate:
-    # d/dv [v exp(-(a2 v)^p)] >= 0  <=>  p (a2 v)^p <= 1
-    a2 = np.asarray(_poly(c.a2_s_per_m, grid))
-    worst = float(np.max(c.p * (a2 * vmax) ** c.p))
-    if worst > 1.0 + 1e-12:
-        raise _fail(
-            where,
-            "parameters.a2_s_per_m",
-            c.a2_s_per_m,
-            f"shear thinning makes the force fall with rate below max_stroke_rate_m_s={vmax} "
-            f"(p (a2 v)^p = {worst:.3f} > 1)",
-        )
-    _validate_bw(where, c.gamma, c.beta, c.A, c.n)
 
 
 def load_damper(name_or_path: str) -> MRDamperParams:
@@ -313,8 +170,6 @@ def load_damper(name_or_path: str) -> MRDamperParams:
         return cached
 
     data = load_yaml(path, "damper")
-    if isinstance(data, dict) and data.get("model") not in MODELS and "model" in data:
-        raise _fail(str(path), "model", data["model"], f"not an MR damper; expected {MODELS}")
     params = params_from_dict(data, where=str(path))
     if len(_LOADED) > 64:
         _LOADED.clear()

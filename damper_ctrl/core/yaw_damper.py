@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 
 from rig_common.config_errors import load_yaml
+from rig_common.config_files import YawDamperFile
+from rig_common.config_schema import validate_config
 from rig_common.resources import resolve_config
 
 
@@ -118,79 +120,45 @@ def maxwell_bilinear(
 
 
 def validate_yaw_params(p: MaxwellYawDamperParams, where: str = "") -> MaxwellYawDamperParams:
-    """Check the curves (start at 0, strictly increasing, positive final slopes)."""
-    tag = f"{where or p.name}: "
-    for xs_key, fs_key, slope_key in (
-        ("spring_deflection_m", "spring_force_n", "spring_final_stiffness_n_per_m"),
-        ("dashpot_rate_m_s", "dashpot_force_n", "dashpot_final_damping_ns_per_m"),
-    ):
-        xs = np.asarray(getattr(p, xs_key), dtype=float)
-        fs = np.asarray(getattr(p, fs_key), dtype=float)
-        if xs.size < 2 or xs.size != fs.size:
-            raise ValueError(f"{tag}invalid {xs_key}/{fs_key}: need >= 2 points of equal count")
-        if not (np.isfinite(xs).all() and np.isfinite(fs).all()):
-            raise ValueError(f"{tag}invalid {xs_key}={xs.tolist()}: non-finite value")
-        if xs[0] != 0.0 or fs[0] != 0.0:
-            raise ValueError(f"{tag}invalid {xs_key}[0]={xs[0]}, {fs_key}[0]={fs[0]}: must be 0")
-        if np.any(np.diff(xs) <= 0):
-            raise ValueError(f"{tag}invalid {xs_key}={xs.tolist()}: must strictly increase")
-        if np.any(np.diff(fs) <= 0):
-            raise ValueError(f"{tag}invalid {fs_key}={fs.tolist()}: must strictly increase")
-        slope = getattr(p, slope_key)
-        if not (math.isfinite(slope) and slope > 0):
-            raise ValueError(f"{tag}invalid {slope_key}={slope!r}: must be > 0")
-    if not (math.isfinite(p.arm_m) and p.arm_m > 0):
-        raise ValueError(f"{tag}invalid arm_m={p.arm_m!r}: must be > 0")
+    """``p`` checked by the yaw-damper schema (rig_common.config_files.YawDamperFile:
+    curves start at 0 and strictly increase, final slopes and arm positive); ConfigError."""
+    validate_config(YawDamperFile, _as_file(p), where or p.name)
     return p
+
+
+def _as_file(p: MaxwellYawDamperParams) -> dict[str, Any]:
+    return {
+        "model": "maxwell",
+        "spring": {
+            "deflection_m": list(p.spring_deflection_m),
+            "force_n": list(p.spring_force_n),
+            "final_stiffness_n_per_m": p.spring_final_stiffness_n_per_m,
+        },
+        "dashpot": {
+            "rate_m_s": list(p.dashpot_rate_m_s),
+            "force_n": list(p.dashpot_force_n),
+            "final_damping_ns_per_m": p.dashpot_final_damping_ns_per_m,
+        },
+        "arm_m": p.arm_m,
+    }
 
 
 def load_yaw_damper(name_or_path: str) -> MaxwellYawDamperParams:
     """Load a ``model: maxwell`` yaw damper set from config/dampers (name or path)."""
-
     path = resolve_config("dampers", name_or_path)
-
-    data: Any = load_yaml(path, "yaw damper")
-    where = str(path)
-    if not isinstance(data, dict) or data.get("model") != "maxwell":
-        got = data.get("model") if isinstance(data, dict) else data
-        raise ValueError(f"{where}: invalid model={got!r}: a yaw damper file needs model: maxwell")
-    allowed = {"name", "model", "description", "source", "spring", "dashpot", "arm_m", "notes"}
-    for key in data:
-        if key not in allowed:
-            raise ValueError(f"{where}: invalid {key}={data[key]!r}: unknown key")
-
-    def section(
-        key: str, xs: str, slope: str
-    ) -> tuple[tuple[float, ...], tuple[float, ...], float]:
-        sec = data.get(key)
-        need = {xs, "force_n", slope}
-        if not isinstance(sec, dict) or set(sec) != need:
-            raise ValueError(f"{where}: invalid {key}={sec!r}: expected keys {sorted(need)}")
-        try:
-            xv = tuple(float(v) for v in sec[xs])
-            fv = tuple(float(v) for v in sec["force_n"])
-            sv = float(sec[slope])
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{where}: invalid {key}={sec!r}: {exc}") from None
-        return xv, fv, sv
-
-    sx, sf, ss = section("spring", "deflection_m", "final_stiffness_n_per_m")
-    dx, df, ds = section("dashpot", "rate_m_s", "final_damping_ns_per_m")
-    arm = data.get("arm_m", 1.35)
-    if isinstance(arm, bool) or not isinstance(arm, (int, float)):
-        raise ValueError(f"{where}: invalid arm_m={arm!r}: expected a number")
-    p = MaxwellYawDamperParams(
-        name=str(data.get("name", Path(where).stem)),
-        spring_deflection_m=sx,
-        spring_force_n=sf,
-        spring_final_stiffness_n_per_m=ss,
-        dashpot_rate_m_s=dx,
-        dashpot_force_n=df,
-        dashpot_final_damping_ns_per_m=ds,
-        arm_m=float(arm),
-        source=where,
+    section = validate_config(YawDamperFile, load_yaml(path, "yaw damper"), path)
+    spring, dashpot = section.spring, section.dashpot
+    return MaxwellYawDamperParams(
+        name=section.name or Path(path).stem,
+        spring_deflection_m=tuple(spring.deflection_m),
+        spring_force_n=tuple(spring.force_n),
+        spring_final_stiffness_n_per_m=spring.final_stiffness_n_per_m,
+        dashpot_rate_m_s=tuple(dashpot.rate_m_s),
+        dashpot_force_n=tuple(dashpot.force_n),
+        dashpot_final_damping_ns_per_m=dashpot.final_damping_ns_per_m,
+        arm_m=section.arm_m,
+        source=str(path),
     )
-    return validate_yaw_params(p, where)
 
 
 class MaxwellDamperBank:

@@ -31,6 +31,14 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from rig_common.config_files import (
+    MeasuredSpec,
+    NoExcitationSpec,
+    RandomTrackSpec,
+    SinusoidalSpec,
+    excitation_spec,
+)
+from rig_common.config_schema import Schema, validate_config
 from rig_common.resources import config_dir
 
 Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -56,30 +64,6 @@ class Excitation(Protocol):
     def at_distance(self, distance_m: np.ndarray) -> Triple:
         """Lateral alignment (m), d(alignment)/d(distance) (m/m), cross-level (rad)."""
         ...
-
-
-def _finite_nonneg(name: str, value: float, *, positive: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and v <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    if not positive and v < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return v
-
-
-def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
 
 
 def _as_distance(distance_m: np.ndarray) -> np.ndarray:
@@ -135,14 +119,13 @@ class SinusoidalExcitation:
         start_distance_m: float = 0.0,
         taper_length_m: float = 0.0,
     ) -> None:
-        self.lateral_amplitude_m = _finite("lateral_amplitude_m", lateral_amplitude_m)
-        self.wavelength_m = _finite_nonneg("wavelength_m", wavelength_m, positive=True)
-        self.cross_level_amplitude_rad = _finite(
-            "cross_level_amplitude_rad", cross_level_amplitude_rad
-        )
-        self.phase_rad = _finite("phase_rad", phase_rad)
-        self.start_distance_m = _finite("start_distance_m", start_distance_m)
-        self.taper_length_m = _finite_nonneg("taper_length_m", taper_length_m)
+        spec = _spec(SinusoidalSpec, locals())
+        self.lateral_amplitude_m = spec.lateral_amplitude_m
+        self.wavelength_m = spec.wavelength()
+        self.cross_level_amplitude_rad = spec.cross_level_amplitude_rad
+        self.phase_rad = spec.phase_rad
+        self.start_distance_m = spec.start_distance_m
+        self.taper_length_m = spec.taper_length_m
 
     @classmethod
     def from_frequency(
@@ -153,9 +136,8 @@ class SinusoidalExcitation:
         **kwargs: float,
     ) -> SinusoidalExcitation:
         """The wave a wheelset at ``speed_mps`` meets at ``frequency_hz``: λ = V/f (seed 001)."""
-        f = _finite_nonneg("frequency_hz", frequency_hz, positive=True)
-        v = _finite_nonneg("speed_mps", speed_mps, positive=True)
-        return cls(lateral_amplitude_m, v / f, **kwargs)
+        spec = _spec(SinusoidalSpec, {**locals(), **kwargs})
+        return cls(lateral_amplitude_m, spec.wavelength(), **kwargs)
 
     def frequency_at_speed(self, speed_mps: float) -> float:
         """Excitation frequency (Hz) a wheelset sees at ``speed_mps``: V/λ."""
@@ -345,39 +327,18 @@ class RandomTrackExcitation(_GriddedProfile):
             raise ValueError(
                 f"unknown track spectrum {spectrum!r}; known: {', '.join(sorted(TRACK_SPECTRA))}"
             )
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        seed = int(seed) if isinstance(seed, np.integer) else seed
+        spec = _spec(RandomTrackSpec, locals())
         self.spectrum = TRACK_SPECTRA[spectrum]
-        self.seed = int(seed)
-        self.length_m = _finite_nonneg("length_m", length_m, positive=True)
-        lam_min = _finite_nonneg("min_wavelength_m", min_wavelength_m, positive=True)
-        lam_max = _finite_nonneg("max_wavelength_m", max_wavelength_m, positive=True)
-        if lam_max <= lam_min:
-            raise ValueError(
-                f"max_wavelength_m ({max_wavelength_m!r}) must exceed "
-                f"min_wavelength_m ({min_wavelength_m!r})"
-            )
-        if lam_max > self.length_m:
-            raise ValueError(
-                f"max_wavelength_m ({max_wavelength_m!r}) must not exceed length_m ({length_m!r})"
-            )
+        self.seed = spec.seed
+        self.length_m = spec.length_m
+        lam_min, lam_max = spec.min_wavelength_m, spec.max_wavelength_m
         self.min_wavelength_m, self.max_wavelength_m = lam_min, lam_max
-        step = lam_min / 16.0 if grid_step_m is None else grid_step_m
-        step = _finite_nonneg("grid_step_m", step, positive=True)
-        if step > lam_min / 2.0:
-            raise ValueError(
-                f"grid_step_m ({grid_step_m!r}) must be <= min_wavelength_m/2 "
-                f"({lam_min / 2.0}) to resolve the band (Nyquist)"
-            )
-        taper = _finite_nonneg("taper_length_m", taper_length_m)
-        if 2.0 * taper > self.length_m:
-            raise ValueError(
-                f"taper_length_m ({taper_length_m!r}) must be <= length_m/2 ({self.length_m / 2})"
-            )
-        self.taper_length_m = taper
-        self.start_distance_m = _finite("start_distance_m", start_distance_m)
-        self.alignment_scale = _finite("alignment_scale", alignment_scale)
-        self.cross_level_scale = _finite("cross_level_scale", cross_level_scale)
+        step = spec.grid_step()
+        taper = self.taper_length_m = spec.taper_length_m
+        self.start_distance_m = spec.start_distance_m
+        self.alignment_scale = spec.alignment_scale
+        self.cross_level_scale = spec.cross_level_scale
 
         n = int(math.ceil(self.length_m / step))
         n += n % 2  # even number of samples
@@ -459,9 +420,10 @@ class MeasuredExcitation(_GriddedProfile):
         interpolation: str = "cubic",
         offset_m: float = 0.0,
     ) -> None:
+        spec = _spec(MeasuredSpec, {**locals(), "file": str(path)})
         self.path = Path(path)
-        self.taper_length_m = _finite_nonneg("taper_length_m", taper_length_m)
-        self.offset_m = _finite("offset_m", offset_m)
+        self.taper_length_m = spec.taper_length_m
+        self.offset_m = spec.offset_m
         s, y, t = _read_measured_csv(self.path)
         if 2.0 * self.taper_length_m > s[-1] - s[0]:
             raise ValueError(
@@ -544,37 +506,13 @@ def write_measured_csv(
 
 # ---------------------------------------------------------------------- factory
 
-_SPEC_KEYS: dict[str, tuple[set[str], set[str]]] = {
-    # type: (required keys, optional keys)
-    "none": (set(), set()),
-    "sinusoidal": (
-        {"lateral_amplitude_m"},
-        {
-            "wavelength_m",
-            "frequency_hz",
-            "speed_mps",
-            "cross_level_amplitude_rad",
-            "phase_rad",
-            "start_distance_m",
-            "taper_length_m",
-        },
-    ),
-    "random": (
-        {"spectrum", "seed"},
-        {
-            "length_m",
-            "min_wavelength_m",
-            "max_wavelength_m",
-            "grid_step_m",
-            "start_distance_m",
-            "taper_length_m",
-            "interpolation",
-            "alignment_scale",
-            "cross_level_scale",
-        },
-    ),
-    "measured": ({"file"}, {"taper_length_m", "interpolation", "offset_m"}),
-}
+
+def _spec(kind: type[Schema], arguments: dict[str, Any]) -> Any:
+    """A constructor's arguments validated by the excitation file's own schema
+    (rig_common.config_files), so the Python API and the files share one rule set."""
+    fields = kind.model_fields
+    values = {k: v for k, v in arguments.items() if k in fields and k != "type" and v is not None}
+    return validate_config(kind, values, f"{kind.model_fields['type'].default} excitation")
 
 
 def _resolve_measured_file(name: str) -> Path:
@@ -602,41 +540,15 @@ def make_excitation(spec: Mapping[str, Any] | None) -> Excitation:
         return NoExcitation()
     if not isinstance(spec, Mapping):
         raise ValueError(f"excitation spec must be a mapping, got {type(spec).__name__}")
-    kind = spec.get("type")
-    if kind not in _SPEC_KEYS:
-        raise ValueError(
-            f"unknown excitation type {kind!r}; known: {', '.join(sorted(_SPEC_KEYS))}"
-        )
-    required, optional = _SPEC_KEYS[kind]
-    keys = set(spec) - {"type"}
-    unknown = sorted(keys - required - optional)
-    if unknown:
-        raise ValueError(
-            f"unknown key(s) {', '.join(map(repr, unknown))} for excitation type {kind!r}; "
-            f"allowed: {', '.join(sorted(required | optional))}"
-        )
-    missing = sorted(required - keys)
-    if missing:
-        raise ValueError(f"missing key(s) {', '.join(map(repr, missing))} for type {kind!r}")
-    args = {k: spec[k] for k in keys}
-    if kind == "none":
+    checked = excitation_spec(dict(spec))
+    args = checked.model_dump(exclude={"type"}, exclude_unset=True)
+    if isinstance(checked, NoExcitationSpec):
         return NoExcitation()
-    if kind == "sinusoidal":
-        has_wl = "wavelength_m" in args
-        has_f = "frequency_hz" in args or "speed_mps" in args
-        if has_wl == has_f:
-            raise ValueError(
-                "sinusoidal excitation needs either 'wavelength_m' or both 'frequency_hz' "
-                f"and 'speed_mps', got keys {sorted(keys)}"
-            )
-        if has_f:
-            if not {"frequency_hz", "speed_mps"} <= keys:
-                raise ValueError("sinusoidal excitation needs both 'frequency_hz' and 'speed_mps'")
-            f, v = args.pop("frequency_hz"), args.pop("speed_mps")
-            amp = args.pop("lateral_amplitude_m")
-            return SinusoidalExcitation.from_frequency(amp, f, v, **args)
-        return SinusoidalExcitation(**args)
-    if kind == "random":
+    if isinstance(checked, SinusoidalSpec):
+        for key in ("wavelength_m", "frequency_hz", "speed_mps"):
+            args.pop(key, None)
+        return SinusoidalExcitation(wavelength_m=checked.wavelength(), **args)
+    if isinstance(checked, RandomTrackSpec):
         return RandomTrackExcitation(**args)
     path = _resolve_measured_file(str(args.pop("file")))
     return MeasuredExcitation(path, **args)

@@ -30,8 +30,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg
 
+from rig_common.config_files import DOF_KINDS as VEHICLE_DOF_KINDS
+
 GRAVITY_MPS2 = 9.81
-DOF_KINDS = ("lateral", "yaw", "roll")
+DOF_KINDS = VEHICLE_DOF_KINDS  # the names a vehicle file accepts (config_files)
 
 
 @dataclass(frozen=True)

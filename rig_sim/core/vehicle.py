@@ -16,7 +16,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pydantic import TypeAdapter
+
 from rig_common.config_errors import load_yaml
+from rig_common.config_files import (
+    INF_OK,
+    REQUIRED,
+    ZERO_OK,
+    vehicle_file,
+    vehicle_parameter,
+)
+from rig_common.config_schema import validate_config, validate_value
 from rig_common.resources import resolve_config
 from rig_sim.core.model import (
     DEFAULT_NOMINAL_CONTACT_ANGLE_RAD,
@@ -30,10 +40,8 @@ from rig_sim.core.model import (
     SuspensionElement,
 )
 
-REQUIRED = object()
-INF_OK = "inf_ok"
-
-# key -> (default or REQUIRED, flags); flags: "inf_ok" allows +inf; "zero_ok" allows 0.
+# key -> (default or REQUIRED, flags); flags: INF_OK allows +inf; ZERO_OK allows 0.
+# The vehicle file's schema is generated from this table (rig_common.config_files).
 _SCHEMA: dict[str, tuple[Any, tuple[str, ...]]] = {
     # carbody (needed when topology.carbody is true)
     "carbody.mass_kg": (REQUIRED, ()),
@@ -46,52 +54,52 @@ _SCHEMA: dict[str, tuple[Any, tuple[str, ...]]] = {
     "bogie.yaw_inertia_kgm2": (REQUIRED, ()),
     "bogie.cog_height_m": (REQUIRED, ()),
     "bogie.semi_wheelbase_m": (REQUIRED, ()),
-    "bogie.semi_spacing_m": (REQUIRED, ("zero_ok",)),
+    "bogie.semi_spacing_m": (REQUIRED, (ZERO_OK,)),
     # wheelsets
     "wheelset.mass_kg": (REQUIRED, ()),
     "wheelset.yaw_inertia_kgm2": (REQUIRED, ()),
     "wheelset.rolling_radius_m": (REQUIRED, ()),
     "wheelset.semi_contact_distance_m": (REQUIRED, ()),
-    "wheelset.spacing_m": (0.0, ("zero_ok",)),  # only for wheelsets on a fixed frame
+    "wheelset.spacing_m": (0.0, (ZERO_OK,)),  # only for wheelsets on a fixed frame
     # primary suspension, per axle box
-    "primary.longitudinal_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
-    "primary.lateral_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
-    "primary.vertical_stiffness_n_per_m": (0.0, ("zero_ok",)),
-    "primary.longitudinal_damping_ns_per_m": (0.0, ("zero_ok",)),
-    "primary.lateral_damping_ns_per_m": (0.0, ("zero_ok",)),
-    "primary.vertical_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "primary.longitudinal_stiffness_n_per_m": (REQUIRED, (ZERO_OK,)),
+    "primary.lateral_stiffness_n_per_m": (REQUIRED, (ZERO_OK,)),
+    "primary.vertical_stiffness_n_per_m": (0.0, (ZERO_OK,)),
+    "primary.longitudinal_damping_ns_per_m": (0.0, (ZERO_OK,)),
+    "primary.lateral_damping_ns_per_m": (0.0, (ZERO_OK,)),
+    "primary.vertical_damping_ns_per_m": (0.0, (ZERO_OK,)),
     "primary.semi_lateral_spacing_m": (REQUIRED, ()),
-    "primary.height_m": (-1.0, ("zero_ok",)),  # default: wheelset axle height (rolling radius)
-    "primary.yaw_stiffness_nm_per_rad": (0.0, ("zero_ok",)),  # extra torsional, per wheelset
+    "primary.height_m": (-1.0, (ZERO_OK,)),  # default: wheelset axle height (rolling radius)
+    "primary.yaw_stiffness_nm_per_rad": (0.0, (ZERO_OK,)),  # extra torsional, per wheelset
     # secondary suspension (needed when topology.bogies > 0)
-    "secondary.longitudinal_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
-    "secondary.lateral_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
-    "secondary.vertical_stiffness_n_per_m": (REQUIRED, ("zero_ok",)),
-    "secondary.longitudinal_damping_ns_per_m": (0.0, ("zero_ok",)),
-    "secondary.lateral_damping_ns_per_m": (REQUIRED, ("zero_ok",)),
-    "secondary.vertical_damping_ns_per_m": (0.0, ("zero_ok",)),
+    "secondary.longitudinal_stiffness_n_per_m": (REQUIRED, (ZERO_OK,)),
+    "secondary.lateral_stiffness_n_per_m": (REQUIRED, (ZERO_OK,)),
+    "secondary.vertical_stiffness_n_per_m": (REQUIRED, (ZERO_OK,)),
+    "secondary.longitudinal_damping_ns_per_m": (0.0, (ZERO_OK,)),
+    "secondary.lateral_damping_ns_per_m": (REQUIRED, (ZERO_OK,)),
+    "secondary.vertical_damping_ns_per_m": (0.0, (ZERO_OK,)),
     "secondary.semi_lateral_spacing_m": (REQUIRED, ()),
     "secondary.height_m": (REQUIRED, ()),
-    "secondary.lateral_damper_height_m": (-1.0, ("zero_ok",)),  # default secondary.height_m
-    "secondary.lateral_damper_semi_spacing_m": (-1.0, ("zero_ok",)),  # default semi_lateral
-    "secondary.anti_roll_stiffness_nm_per_rad": (0.0, ("zero_ok",)),
+    "secondary.lateral_damper_height_m": (-1.0, (ZERO_OK,)),  # default secondary.height_m
+    "secondary.lateral_damper_semi_spacing_m": (-1.0, (ZERO_OK,)),  # default semi_lateral
+    "secondary.anti_roll_stiffness_nm_per_rad": (0.0, (ZERO_OK,)),
     "secondary.yaw_damper_series_stiffness_n_per_m": (math.inf, (INF_OK,)),
-    "secondary.yaw_damper_damping_ns_per_m": (0.0, ("zero_ok",)),
-    "secondary.yaw_damper_semi_spacing_m": (-1.0, ("zero_ok",)),  # default semi_lateral
+    "secondary.yaw_damper_damping_ns_per_m": (0.0, (ZERO_OK,)),
+    "secondary.yaw_damper_semi_spacing_m": (-1.0, (ZERO_OK,)),  # default semi_lateral
     # wheel–roller contact
-    "contact.conicity": (REQUIRED, ("zero_ok",)),
+    "contact.conicity": (REQUIRED, (ZERO_OK,)),
     "contact.longitudinal_creep_n": (REQUIRED, ()),  # f11 per wheel
     "contact.lateral_creep_n": (REQUIRED, ()),  # f22 per wheel
-    "contact.spin_creep_nm": (0.0, ("zero_ok",)),  # f23 per wheel
+    "contact.spin_creep_nm": (0.0, (ZERO_OK,)),  # f23 per wheel
     "contact.roller_radius_m": (math.inf, (INF_OK,)),
-    "contact.gravitational_stiffness_factor": (1.0, ("zero_ok",)),
+    "contact.gravitational_stiffness_factor": (1.0, (ZERO_OK,)),
     # contact angle of the centred wheelset (roller-rig creepage and gravitational yaw
     # terms, docs/physics.md §3.1); assumed 1:40 crown-apex contact, see model.py
-    "contact.nominal_contact_angle_rad": (DEFAULT_NOMINAL_CONTACT_ANGLE_RAD, ("zero_ok",)),
-    "contact.axle_load_n": (-1.0, ("zero_ok",)),  # default: from the masses
+    "contact.nominal_contact_angle_rad": (DEFAULT_NOMINAL_CONTACT_ANGLE_RAD, (ZERO_OK,)),
+    "contact.axle_load_n": (-1.0, (ZERO_OK,)),  # default: from the masses
     "contact.friction_coefficient": (0.35, ()),
     "contact.flange_clearance_m": (0.008, ()),
-    "contact.flange_stiffness_n_per_m": (1.823e7, ("zero_ok",)),
+    "contact.flange_stiffness_n_per_m": (1.823e7, (ZERO_OK,)),
 }
 _SENTINEL_KEYS = {
     "primary.height_m",
@@ -100,15 +108,9 @@ _SENTINEL_KEYS = {
     "secondary.yaw_damper_semi_spacing_m",
     "contact.axle_load_n",
 }
-_DEFAULT_TOPOLOGY = {
-    "bogies": 2,
-    "wheelsets_per_bogie": 2,
-    "wheelsets": 1,  # used only when bogies == 0
-    "carbody": True,
-    "wheelset_dofs": ["lateral", "yaw"],
-    "bogie_dofs": ["lateral", "yaw", "roll"],
-    "carbody_dofs": ["lateral", "yaw", "roll"],
-}
+VEHICLE_FILE = vehicle_file(_SCHEMA)
+# one validator per parameter, for overrides (sweeps, sensitivity studies, -p vehicle keys)
+_PARAMETER = {key: TypeAdapter(vehicle_parameter(*spec)[0]) for key, spec in _SCHEMA.items()}
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,7 @@ class Vehicle:
                     f"unknown parameter {key!r} (override for {self.name}); "
                     f"known: {', '.join(sorted(params))}"
                 )
-            params[key] = _validate_number(key, value, _SCHEMA[key][1], f"override for {self.name}")
+            params[key] = validate_value(_PARAMETER[key], value, key, f"override for {self.name}")
         return Vehicle(self.name, self.topology, params, self.source, self.description, self.notes)
 
 
@@ -180,85 +182,22 @@ def _vehicle_mapping(path: Path | str, seen: tuple[str, ...]) -> dict[str, Any]:
 
 
 def vehicle_from_dict(data: dict[str, Any], source: str = "<dict>") -> Vehicle:
-    """Build a :class:`Vehicle` from a parsed YAML mapping (see :func:`load_vehicle`)."""
-    if not isinstance(data, dict):
-        raise ValueError(f"{source}: top level must be a mapping")
-    topo = dict(_DEFAULT_TOPOLOGY)
-    topo.update(data.get("topology") or {})
-    _validate_topology(topo, source)
-    needed_sections = {"wheelset", "primary", "contact"}
-    if topo["bogies"] > 0:
-        needed_sections |= {"bogie", "secondary"}
-    if topo["carbody"]:
-        needed_sections |= {"carbody"}
+    """A :class:`Vehicle` from a parsed YAML mapping (see :func:`load_vehicle`), validated
+    by the schema (VEHICLE_FILE); ConfigError naming the file, key, value and rule."""
+    section = validate_config(VEHICLE_FILE, data, source)
+    topology = section.topology
     params: dict[str, float] = {}
-    for key, (default, flags) in _SCHEMA.items():
-        section, leaf = key.split(".", 1)
-        if section not in needed_sections:
-            continue
-        block = data.get(section)
-        if block is not None and not isinstance(block, dict):
-            raise ValueError(f"{source}: section {section!r} must be a mapping")
-        if block is not None and leaf in block:
-            params[key] = _validate_number(key, block[leaf], flags, source)
-        elif default is REQUIRED:
-            raise ValueError(f"{source}: missing required key {key!r}")
-        else:
-            params[key] = float(default)
-    for section in needed_sections:
-        for leaf in data.get(section) or {}:
-            if f"{section}.{leaf}" not in _SCHEMA:
-                raise ValueError(f"{source}: unknown key {section}.{leaf!s}")
-    notes = tuple(str(n) for n in (data.get("notes") or []))
+    for group in sorted(topology.sections()):
+        values = getattr(section, group).model_dump()
+        params.update({f"{group}.{leaf}": float(v) for leaf, v in values.items()})
     return Vehicle(
-        name=str(data.get("name", Path(source).stem)),
-        topology=topo,
-        params=params,
+        name=section.name or Path(source).stem,
+        topology=topology.model_dump(),
+        params={key: params[key] for key in _SCHEMA if key in params},
         source=source,
-        description=str(data.get("description", "")),
-        notes=notes,
+        description=section.description,
+        notes=tuple(section.notes),
     )
-
-
-def _validate_topology(topo: dict[str, Any], source: str) -> None:
-    for key in ("bogies", "wheelsets_per_bogie", "wheelsets"):
-        v = topo[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise ValueError(f"{source}: topology.{key} must be a non-negative integer, got {v!r}")
-    if topo["bogies"] > 2:
-        raise ValueError(f"{source}: topology.bogies must be 0, 1 or 2")
-    if topo["bogies"] == 0 and topo["carbody"]:
-        raise ValueError(f"{source}: topology.carbody needs bogies > 0")
-    for key in ("wheelset_dofs", "bogie_dofs", "carbody_dofs"):
-        dofs = topo[key]
-        if not isinstance(dofs, list) or any(d not in DOF_KINDS for d in dofs):
-            raise ValueError(f"{source}: topology.{key} must be a list from {DOF_KINDS}")
-    if set(topo["wheelset_dofs"]) != {"lateral", "yaw"}:
-        raise ValueError(
-            f"{source}: topology.wheelset_dofs must be [lateral, yaw] (wheelset roll follows "
-            "from the contact geometry and is not an independent DOF)"
-        )
-
-
-def _validate_number(key: str, value: Any, flags: tuple[str, ...], source: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        if isinstance(value, str):
-            try:
-                value = float(value)
-            except ValueError:
-                raise ValueError(f"{source}: {key} must be a number, got {value!r}") from None
-        else:
-            raise ValueError(f"{source}: {key} must be a number, got {value!r}")
-    v = float(value)
-    if math.isnan(v):
-        raise ValueError(f"{source}: {key} must be a number, got NaN")
-    if math.isinf(v) and (v < 0 or INF_OK not in flags):
-        raise ValueError(f"{source}: {key} must be finite, got {value!r}")
-    if v < 0:
-        raise ValueError(f"{source}: {key} must not be negative, got {value!r}")
-    if v == 0 and "zero_ok" not in flags:
-        raise ValueError(f"{source}: {key} must be positive, got {value!r}")
-    return v
 
 
 def _resolved(p: dict[str, float], key: str) -> float:

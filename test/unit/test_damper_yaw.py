@@ -101,7 +101,9 @@ def test_invalid_yaw_file_names_key(tmp_path: Path):
     text = (Path(__file__).parents[2] / "config/dampers/yaw_fss.yaml").read_text()
     bad = tmp_path / "bad_yaw.yaml"
     bad.write_text(text.replace("force_n: [0.0, 250.0]", "force_n: [0.0, -250.0]"))
-    with pytest.raises(ValueError, match="spring_force_n") as exc:
+    with pytest.raises(
+        ValueError, match=r"spring\.force_n = \[0\.0, -250\.0\]: must strictly increase"
+    ) as exc:
         load_yaw_damper(str(bad))
     assert "bad_yaw.yaml" in str(exc.value)
     with pytest.raises(ValueError, match="model"):

@@ -343,7 +343,7 @@ def test_factory_builds_each_type(tmp_path):
         ({"type": "random", "spectrum": "german_low"}, "seed"),
         ({"type": "sinusoidal", "lateral_amplitude_m": 0.003}, "wavelength_m"),
         ({"type": "measured", "file": "missing.csv"}, "missing.csv"),
-        ({"lateral_amplitude_m": 0.003}, "None"),
+        ({"lateral_amplitude_m": 0.003}, "type: missing"),
     ],
 )
 def test_factory_rejects_unknown_type_or_key(spec, word):

@@ -32,7 +32,7 @@ def test_missing_key_names_key_and_file(tmp_path):
 
 def test_negative_value_names_key(tmp_path):
     path = _write_variant(tmp_path, lambda s: s.replace("mass_kg: 2200", "mass_kg: -2200"))
-    with pytest.raises(ValueError, match=r"bogie\.mass_kg.*negative"):
+    with pytest.raises(ValueError, match=r"bogie\.mass_kg = -2200: must be > 0"):
         load_vehicle(str(path))
 
 
@@ -47,7 +47,7 @@ def test_overrides_by_dotted_key():
     assert v.get("secondary.lateral_damping_ns_per_m") == 3e4
     with pytest.raises(ValueError, match="unknown parameter"):
         load_vehicle("high_speed_train", {"secondary.nonsense": 1.0})
-    with pytest.raises(ValueError, match="negative"):
+    with pytest.raises(ValueError, match=r"lateral_stiffness_n_per_m = -1\.0: below the minimum 0"):
         load_vehicle("high_speed_train", {"primary.lateral_stiffness_n_per_m": -1.0})
     with pytest.raises(ValueError, match="number"):
         load_vehicle("high_speed_train", {"primary.lateral_stiffness_n_per_m": "abc"})
