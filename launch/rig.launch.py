@@ -7,31 +7,36 @@
                                          [start_current_driver:=true]
                                          [sensors_subscribers:=N]
 
-rig_bringup (roller_rig's own, runs without the ros2 CLI) mirrors these choices:
-the same parameter file, mode to rig_sim and current_driver, vehicle and excitation to
-rig_sim, use_sim_time on damper_ctrl and current_driver. ``start_<node>:=false`` leaves
-a node out for a hardware-in-the-loop substitute (docs/hil.md; rig_bringup
-``--no-<node>``); rig_sim's lock-step start then waits for the started /rig/sensors
-readers plus one substitute per left-out reader, or ``sensors_subscribers`` (e.g. 1 for
-a substitute driver that measures its strokes itself). DDS discovery defaults to this
-machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless already set). The namespace
-default /rig is also the executables' own (``ros2 run roller_rig rig_sim`` publishes
-/rig/sensors), so a node started by hand joins a launched loop.
+rig_bringup (roller_rig's own, runs without the ros2 CLI) makes the same choices, both
+from rig_loop.composition: the same parameter file, each loop-wide argument to the nodes
+CHOICE_TARGETS names (mode to rig_sim and current_driver, vehicle and excitation to
+rig_sim), then FIXED_PARAMETERS (use_sim_time on damper_ctrl and current_driver).
+``start_<node>:=false`` leaves a node out for a hardware-in-the-loop substitute
+(docs/hil.md; rig_bringup ``--no-<node>``); rig_sim's lock-step start then waits for the
+started /rig/sensors readers plus one substitute per left-out reader, or
+``sensors_subscribers`` (e.g. 1 for a substitute driver that measures its strokes
+itself). DDS discovery defaults to this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+unless already set). The namespace default /rig is also the executables' own (``ros2 run
+roller_rig rig_sim`` publishes /rig/sensors), so a node started by hand joins a launched
+loop.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
-from launch.conditions import IfCondition
 from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
 from rig_loop.composition import (
+    CHOICE_TARGETS,
+    FIXED_PARAMETERS,
     NODES,
     SENSOR_READERS,
+    START_ORDER,
     STARTUP_EXCITATION,
+    chosen_parameters,
     sensors_subscribers,
 )
 
@@ -55,11 +60,6 @@ def _sensors_subscribers(context) -> int | None:
 
 def generate_launch_description() -> LaunchDescription:
     default_params = os.path.join(get_package_share_directory("roller_rig"), "config", "rig.yaml")
-    params_file = LaunchConfiguration("params_file")
-    mode = LaunchConfiguration("mode")
-    namespace = LaunchConfiguration("namespace")
-    LaunchConfiguration("vehicle")
-    LaunchConfiguration("excitation")
     switches = [
         DeclareLaunchArgument(
             f"start_{node}",
@@ -103,48 +103,32 @@ def generate_launch_description() -> LaunchDescription:
                 "ROS_AUTOMATIC_DISCOVERY_RANGE",
                 EnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", default_value="LOCALHOST"),
             ),
-            Node(
-                package="roller_rig",
-                executable="current_driver",
-                name="current_driver",
-                namespace=namespace,
-                output="screen",
-                parameters=[params_file, {"mode": mode, "use_sim_time": True}],
-                condition=IfCondition(LaunchConfiguration("start_current_driver")),
-            ),
-            Node(
-                package="roller_rig",
-                executable="damper_ctrl",
-                name="damper_ctrl",
-                namespace=namespace,
-                output="screen",
-                parameters=[params_file, {"use_sim_time": True}],
-                condition=IfCondition(LaunchConfiguration("start_damper_ctrl")),
-            ),
-            OpaqueFunction(function=_rig_sim_node),
+            OpaqueFunction(function=_loop_nodes),
         ]
     )
 
 
-def _rig_sim_node(context) -> list:
-    """rig_sim, with sensors_subscribers only when the switches changed what it waits for."""
-    if not _switched_on("rig_sim", context):
-        return []
-    overrides = {
-        "mode": LaunchConfiguration("mode"),
-        "vehicle": LaunchConfiguration("vehicle"),
-        "excitation": LaunchConfiguration("excitation"),
-    }
-    wait = _sensors_subscribers(context)
-    if wait is not None:
-        overrides["sensors_subscribers"] = wait
-    return [
-        Node(
-            package="roller_rig",
-            executable="rig_sim",
-            name="rig_sim",
-            namespace=LaunchConfiguration("namespace"),
-            output="screen",
-            parameters=[LaunchConfiguration("params_file"), overrides],
+def _loop_nodes(context) -> list:
+    """The started nodes, in START_ORDER, each with the parameter file and then what the
+    composition sets on it; rig_sim's sensors_subscribers only when the switches changed
+    what it waits for."""
+    choices = {key: LaunchConfiguration(key).perform(context) for key in CHOICE_TARGETS}
+    actions = []
+    for node in START_ORDER:
+        if not _switched_on(node, context):
+            continue
+        overrides = {**chosen_parameters(node, choices), **FIXED_PARAMETERS.get(node, {})}
+        wait = _sensors_subscribers(context) if node == "rig_sim" else None
+        if wait is not None:
+            overrides["sensors_subscribers"] = wait
+        actions.append(
+            Node(
+                package="roller_rig",
+                executable=node,
+                name=node,
+                namespace=LaunchConfiguration("namespace"),
+                output="screen",
+                parameters=[LaunchConfiguration("params_file"), overrides],
+            )
         )
-    ]
+    return actions

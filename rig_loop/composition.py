@@ -30,6 +30,16 @@ SENSOR_READERS = ("damper_ctrl", "current_driver")
 # first look at /rig/sensors shows moving signals (config/excitation/startup_sinusoid.yaml),
 # rig_sim's own default too; studies set theirs in the scenario files (default "none").
 STARTUP_EXCITATION = "startup_sinusoid"
+# Where each loop-wide choice goes (rig_bringup's options, the launch file's arguments).
+CHOICE_TARGETS = {
+    "mode": ("rig_sim", "current_driver"),
+    "vehicle": ("rig_sim",),
+    "excitation": ("rig_sim",),
+}
+# What every composition sets on a node, last: the peers run on rig_sim's /clock.
+FIXED_PARAMETERS = {"damper_ctrl": {"use_sim_time": True}, "current_driver": {"use_sim_time": True}}
+# Peers first, so that rig_sim, started last, finds them.
+START_ORDER = ("current_driver", "damper_ctrl", "rig_sim")
 
 
 def sensors_subscribers(started: tuple[str, ...], substitute_readers: int | None = None) -> int:
@@ -41,21 +51,33 @@ def sensors_subscribers(started: tuple[str, ...], substitute_readers: int | None
     return sum(node in started for node in SENSOR_READERS) + expected
 
 
+def chosen_parameters(node: str, choices: Mapping[str, Any]) -> dict[str, Any]:
+    """The loop-wide ``choices`` (mode, vehicle, excitation; None: the file's) that go to
+    ``node`` (CHOICE_TARGETS)."""
+    return {
+        key: value
+        for key, value in choices.items()
+        if value is not None and node in CHOICE_TARGETS[key]
+    }
+
+
 def node_parameters(
     params_file: str | Path,
     mode: str | None = None,
     vehicle: str | None = None,
     extra: dict[str, dict[str, Any]] | None = None,
+    excitation: str | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """Per-node parameters exactly as the launch file composes them."""
+    """Per-node parameters as every composition (rig_bringup, the launch file, the tests)
+    sets them: the parameter file, the choices, ``extra``, then FIXED_PARAMETERS."""
     values = {node: node_section(params_file, node) for node in NODES}
-    if mode:
-        values["rig_sim"]["mode"] = values["current_driver"]["mode"] = mode
-    if vehicle:
-        values["rig_sim"]["vehicle"] = vehicle
+    choices = {"mode": mode or None, "vehicle": vehicle or None, "excitation": excitation}
+    for node in NODES:
+        values[node].update(chosen_parameters(node, choices))
     for node, more in (extra or {}).items():
         values[node].update(more)
-    values["damper_ctrl"]["use_sim_time"] = values["current_driver"]["use_sim_time"] = True
+    for node, fixed in FIXED_PARAMETERS.items():
+        values[node].update(fixed)
     return values
 
 

@@ -34,6 +34,7 @@ from rig_common.parameter_spec import CPU_AFFINITY, DEFAULT_NAMESPACE, node_sect
 from rig_common.resources import config_dir
 from rig_loop.composition import (
     NODES,
+    START_ORDER,
     STARTUP_EXCITATION,
     check_parameters,
     node_parameters,
@@ -83,7 +84,7 @@ def run_in_process(
     }
     nodes = [
         classes[name](parameter_overrides=overrides(name), **options)
-        for name in ("current_driver", "damper_ctrl", "rig_sim")
+        for name in START_ORDER
         if name in started
     ]
     rig = nodes[-1] if "rig_sim" in started else None
@@ -217,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         print("rig_bringup: every node left out (--no-...): nothing to start", file=sys.stderr)
         return 2
 
-    extra: dict[str, dict[str, Any]] = {"rig_sim": {"excitation": args.excitation}}
+    extra: dict[str, dict[str, Any]] = {"rig_sim": {}}
     if args.sensors_subscribers is not None:
         extra["rig_sim"]["sensors_subscribers"] = args.sensors_subscribers
     elif started != NODES:
@@ -229,7 +230,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from_file = {node: node_section(args.params_file, node) for node in NODES}
         check_parameters(from_file, args.params_file)
-        values = node_parameters(args.params_file, args.mode, args.vehicle, extra)
+        values = node_parameters(
+            args.params_file, args.mode, args.vehicle, extra, excitation=args.excitation
+        )
         check_parameters(values)  # with --mode, --vehicle, --excitation, --speed-kmh, ...
     except CONFIG_ERRORS as error:
         return report("rig_bringup", error)

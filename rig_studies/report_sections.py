@@ -30,20 +30,24 @@ if TYPE_CHECKING:  # annotations only: report imports this module
 
 def mode_analysis_lines(study: StudyResult, effects) -> list[str]:
     """Explain the Fig. 25 check with the linear models (what the data say, not a verdict
-    fixed in advance)."""
+    fixed in advance): the effect by speed, then the linearised damper."""
+    return _fig25_effect_lines(study, effects) + _linear_damper_lines(study)
+
+
+def _fig25_effect_lines(study: StudyResult, effects) -> list[str]:
+    """Our passive-off critical speed, RMS against current by speed, and whether the
+    effect holds above that speed."""
     lines = []
     bif = study.bifurcation
-    off_text = bif.describe("passive_off") if bif and "passive_off" in bif.settings.modes else None
     above = []
     if bif is not None and "passive_off" in bif.settings.modes:
+        lines.append(
+            f"Our nonlinear passive-off critical speed is **{bif.describe('passive_off')} "
+            f"km/h**; seed 000 tests at 350 km/h because its passive-off vehicle hunts there."
+        )
         c = bif.critical_speed_kmh("passive_off")
         if c is not None:
             above = [e for e in effects if e["speed_kmh"] > c]
-    if off_text is not None:
-        lines.append(
-            f"Our nonlinear passive-off critical speed is **{off_text} km/h**; seed 000 "
-            f"tests at 350 km/h because its passive-off vehicle hunts there."
-        )
     if effects:
         rows = [
             (
@@ -55,18 +59,14 @@ def mode_analysis_lines(study: StudyResult, effects) -> list[str]:
             )
             for e in effects
         ]
-        lines.append(
-            markdown_table(
-                (
-                    "speed km/h",
-                    "currents A",
-                    "RMS bogie accel g",
-                    "change 0 A → max",
-                    "falls monotonically",
-                ),
-                rows,
-            )
+        header = (
+            "speed km/h",
+            "currents A",
+            "RMS bogie accel g",
+            "change 0 A → max",
+            "falls monotonically",
         )
+        lines.append(markdown_table(header, rows))
     holds = [e for e in effects if e["falls"]]
     if above:
         verdict = all(e["falls"] for e in above)
@@ -81,76 +81,86 @@ def mode_analysis_lines(study: StudyResult, effects) -> list[str]:
             f"not arise here. RMS falls monotonically with current at {len(holds)} of "
             f"{len(effects)} speeds."
         )
-    lin = [m for m in study.linear if m.mode == "passive_on"]
-    if lin:
-        off_c = ", ".join(
-            f"{m.c_eq_ns_per_m / 1e3:.0f}"
-            for m in study.linear
-            if m.mode == "passive_off" and m.kind == "viscous"
-        )
-        on_c = ", ".join(f"{m.c_eq_ns_per_m / 1e3:.0f}" for m in lin if m.kind == "viscous")
-        on_k = ", ".join(f"{m.k_eq_n_per_m / 1e6:.2f}" for m in lin if m.kind != "viscous")
-        amps = ", ".join(f"{m.amplitude_m * 1e3:g}" for m in lin if m.kind == "viscous")
-        crit = "; ".join(
-            f"{m.kind} at {m.amplitude_m * 1e3:g} mm: "
-            + (
-                "stable to 900 km/h"
-                if m.critical_kmh is None
-                else f"{m.critical_kmh:.0f} km/h, {m.limiting_mode}, "
-                f"{m.limiting_frequency_hz:.2f} Hz"
-            )
-            for m in lin
-        )
-        lines.append(
-            f"**Mode analysis.** Linearising the MR damper at constant current (strokes {amps} "
-            f"mm; table in *Linear stability*): at 0 A it is a light damper (c_eq ≈ {off_c} "
-            f"kN·s/m); at 1 A a stronger one (c_eq ≈ {on_c} kN·s/m) with a spring share "
-            f"(k_eq ≈ {on_k} MN/m, against the 0.133 MN/m air spring per side). Passive-on "
-            f"linear critical speeds: {crit}."
-        )
-        sweep = study.damping_sweep
-        if sweep:
-            lines.append(
-                "Linear critical speed against a purely viscous secondary lateral "
-                "damper (per damper) — the optimum the energised MR damper overshoots:"
-            )
-            lines.append(
-                markdown_table(
-                    ("c kN·s/m", "Vc km/h", "limiting mode"),
-                    [
-                        (f"{c / 1e3:g}", "stable ≤ 900" if v is None else f"{v:.0f}", mode or "—")
-                        for c, v, mode in sweep
-                    ],
-                )
-            )
-        top = max((r["speed_kmh"] for r in study.campaign.rows), default=None)
-        hunting = [
-            r
-            for r in study.campaign.rows
-            if r["speed_kmh"] == top and r["mean_coil_current_a"] >= 0.9 and r["hunting"]
-        ]
-        if hunting:
-            f = np.median([r["limit_cycle_frequency_hz"] for r in hunting])
-            off = [r for r in study.campaign.rows if r["speed_kmh"] == top and r["current_a"] == 0]
-            off_text = (
-                f"; 0 A: {off[0]['limit_cycle_amplitude_m'] * 1e3:.1f} mm at "
-                f"{off[0]['limit_cycle_frequency_hz']:.1f} Hz"
-                if off
-                else ""
-            )
-            lines.append(
-                f"In the time domain at {top:g} km/h the energised runs "
-                f"({', '.join(r['controller'] for r in hunting)}) settle into a limit cycle of "
-                f"{min(r['limit_cycle_amplitude_m'] for r in hunting) * 1e3:.1f}–"
-                f"{max(r['limit_cycle_amplitude_m'] for r in hunting) * 1e3:.1f} mm at ≈{f:.1f} "
-                f"Hz{off_text} (wheelset lateral displacement, forced response included)."
-            )
-        lines.append(
-            "Found, not tuned. The damper's force levels come from seed 002 Table 2's Csy "
-            "range; its yield share and pre-yield slip are assumptions, bracketed in "
-            "*Sensitivity brackets of the assumed values* (seed 000 gives no damper values)."
-        )
     return lines
+
+
+def _linear_damper_lines(study: StudyResult) -> list[str]:
+    """The MR damper linearised at constant current: equivalent damping and stiffness,
+    passive-on linear critical speeds, the viscous-damping sweep, the time-domain limit
+    cycle of the energised runs."""
+    lin = [m for m in study.linear if m.mode == "passive_on"]
+    if not lin:
+        return []
+    off_c = ", ".join(
+        f"{m.c_eq_ns_per_m / 1e3:.0f}"
+        for m in study.linear
+        if m.mode == "passive_off" and m.kind == "viscous"
+    )
+    on_c = ", ".join(f"{m.c_eq_ns_per_m / 1e3:.0f}" for m in lin if m.kind == "viscous")
+    on_k = ", ".join(f"{m.k_eq_n_per_m / 1e6:.2f}" for m in lin if m.kind != "viscous")
+    amps = ", ".join(f"{m.amplitude_m * 1e3:g}" for m in lin if m.kind == "viscous")
+    crit = "; ".join(
+        f"{m.kind} at {m.amplitude_m * 1e3:g} mm: "
+        + (
+            "stable to 900 km/h"
+            if m.critical_kmh is None
+            else f"{m.critical_kmh:.0f} km/h, {m.limiting_mode}, {m.limiting_frequency_hz:.2f} Hz"
+        )
+        for m in lin
+    )
+    lines = [
+        f"**Mode analysis.** Linearising the MR damper at constant current (strokes {amps} "
+        f"mm; table in *Linear stability*): at 0 A it is a light damper (c_eq ≈ {off_c} "
+        f"kN·s/m); at 1 A a stronger one (c_eq ≈ {on_c} kN·s/m) with a spring share "
+        f"(k_eq ≈ {on_k} MN/m, against the 0.133 MN/m air spring per side). Passive-on "
+        f"linear critical speeds: {crit}."
+    ]
+    if study.damping_sweep:
+        lines.append(
+            "Linear critical speed against a purely viscous secondary lateral "
+            "damper (per damper) — the optimum the energised MR damper overshoots:"
+        )
+        rows = [
+            (f"{c / 1e3:g}", "stable ≤ 900" if v is None else f"{v:.0f}", mode or "—")
+            for c, v, mode in study.damping_sweep
+        ]
+        lines.append(markdown_table(("c kN·s/m", "Vc km/h", "limiting mode"), rows))
+    lines += _energised_limit_cycle_lines(study)
+    lines.append(
+        "Found, not tuned. The damper's force levels come from seed 002 Table 2's Csy "
+        "range; its yield share and pre-yield slip are assumptions, bracketed in "
+        "*Sensitivity brackets of the assumed values* (seed 000 gives no damper values)."
+    )
+    return lines
+
+
+def _energised_limit_cycle_lines(study: StudyResult) -> list[str]:
+    """At the top campaign speed: the limit cycle of the energised (>= 0.9 A) runs that
+    hunt, beside the 0 A run's."""
+    rows = study.campaign.rows
+    top = max((r["speed_kmh"] for r in rows), default=None)
+    hunting = [
+        r
+        for r in rows
+        if r["speed_kmh"] == top and r["mean_coil_current_a"] >= 0.9 and r["hunting"]
+    ]
+    if not hunting:
+        return []
+    f = np.median([r["limit_cycle_frequency_hz"] for r in hunting])
+    off = [r for r in rows if r["speed_kmh"] == top and r["current_a"] == 0]
+    off_text = (
+        f"; 0 A: {off[0]['limit_cycle_amplitude_m'] * 1e3:.1f} mm at "
+        f"{off[0]['limit_cycle_frequency_hz']:.1f} Hz"
+        if off
+        else ""
+    )
+    amplitudes_mm = [r["limit_cycle_amplitude_m"] * 1e3 for r in hunting]
+    return [
+        f"In the time domain at {top:g} km/h the energised runs "
+        f"({', '.join(r['controller'] for r in hunting)}) settle into a limit cycle of "
+        f"{min(amplitudes_mm):.1f}–{max(amplitudes_mm):.1f} mm at ≈{f:.1f} "
+        f"Hz{off_text} (wheelset lateral displacement, forced response included)."
+    ]
 
 
 def checks_section(study: StudyResult) -> list[str]:
