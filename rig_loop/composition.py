@@ -17,6 +17,7 @@ from rig_common.parameter_spec import ROS_NODE_PARAMETERS, node_section, resolve
 from rig_common.resources import config_dir
 from rig_sim.core.rig_station import PARAMETERS as RIG_PARAMETERS
 from rig_sim.core.rig_station import RigStation, build_rig_station
+from rig_sim.core.vehicle import Vehicle
 
 NODES = NODE_NAMES
 NODE_PARAMETERS = {
@@ -94,9 +95,10 @@ def check_parameters(values: dict[str, dict[str, Any]], source: str | Path = "")
         resolve(NODE_PARAMETERS[node], section, source=f"{source}: {node}" if source else node)
 
 
-def build_rig(values: dict) -> RigStation:
-    """rig_sim's station with the off-state (0 A) MR dampers as its fail-safe force."""
-    return build_rig_station(values, make_off_state_dampers=off_state_bank)
+def build_rig(values: dict, vehicle: Vehicle | None = None) -> RigStation:
+    """rig_sim's station with the off-state (0 A) MR dampers as its fail-safe force
+    (``vehicle``: run this one instead of loading the ``vehicle`` parameter)."""
+    return build_rig_station(values, make_off_state_dampers=off_state_bank, vehicle=vehicle)
 
 
 def loop_parameters(

@@ -22,6 +22,7 @@ from damper_ctrl.core.controller_station import build_controller_station
 from damper_ctrl.core.driver_station import build_driver_station
 from rig_common.step_timing import step_time_s
 from rig_loop.composition import build_rig
+from rig_sim.core.vehicle import Vehicle
 
 
 @dataclass
@@ -64,9 +65,13 @@ class SimulationDiverged(FloatingPointError):
 class DirectLoop:
     """The hardware loop in one process (see module docstring)."""
 
-    def __init__(self, parameters: Mapping[str, Mapping[str, Any]]) -> None:
+    def __init__(
+        self, parameters: Mapping[str, Mapping[str, Any]], vehicle: Vehicle | None = None
+    ) -> None:
+        """``vehicle``: run this validated vehicle instead of loading rig_sim's ``vehicle``
+        parameter (studies sampling its parameters in memory)."""
         self.parameters = {node: dict(values) for node, values in parameters.items()}
-        self.rig = build_rig(self.parameters["rig_sim"])
+        self.rig = build_rig(self.parameters["rig_sim"], vehicle)
         self.controller = build_controller_station(self.parameters["damper_ctrl"])
         self.driver = build_driver_station(self.parameters["current_driver"])
         self.period_s = self.rig.simulator.control_period_s

@@ -561,8 +561,13 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
         steps = min(chunk_steps, n_steps - k0)
         if exc:
             U_chunk = native.aligned_zeros((steps, K, 3 * nw, R))
+            computed: dict[tuple, np.ndarray] = {}  # runs on the same track share inputs
             for r, sim in enumerate(sims):
-                U_chunk[..., r] = sim.excitation_inputs(dists[r][k0 : k0 + steps], tau)
+                chunk = dists[r][k0 : k0 + steps]
+                key = (sim.excitation_identity(), chunk.tobytes())
+                if key not in computed:
+                    computed[key] = sim.excitation_inputs(chunk, tau)
+                U_chunk[..., r] = computed[key]
         else:
             U_chunk = native.aligned_zeros((1, 1, 3 * nw, R))
         advance(k0, steps, U_chunk)

@@ -33,8 +33,6 @@ up front from ``numpy.random.default_rng(seed)``.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -44,7 +42,6 @@ import numpy as np
 from scipy import stats
 
 from rig_common import metrics
-from rig_common.resources import resolve_config
 from rig_loop.composition import loop_parameters
 from rig_loop.direct import DirectLoop
 from rig_loop.ensemble import parsed_once, run_direct, run_direct_many
@@ -348,22 +345,6 @@ class Scenario:
         return d
 
 
-def vehicle_yaml_with_overrides(vehicle: str, overrides: Mapping[str, float], path) -> str:
-    """Write a vehicle YAML equal to ``vehicle`` with dotted ``overrides`` applied (for
-    the ``rig_sim`` ``vehicle`` parameter, which takes a file); validated by loading."""
-    import yaml
-
-    src = resolve_config("vehicles", vehicle)
-    data = yaml.safe_load(src.read_text())
-    for key, value in overrides.items():
-        section, leaf = key.split(".", 1)
-        data.setdefault(section, {})[leaf] = float(value)
-    with open(path, "w", encoding="utf-8") as fh:
-        yaml.safe_dump(data, fh, sort_keys=False)
-    load_vehicle(str(path))  # raises ValueError naming the key if invalid
-    return str(path)
-
-
 def _safe(fn: Callable[[], float]) -> float:
     try:
         return float(fn())
@@ -397,37 +378,28 @@ def run_time_domain_many(
 
 
 def _time_domain_loop(parameters: Mapping[str, float], scenario: Scenario):
-    """The fresh DirectLoop of one run and its vehicle (sampled parameters applied)."""
+    """The fresh DirectLoop of one run and its vehicle (sampled parameters applied in
+    memory: Vehicle.with_overrides validates each, as a vehicle file would be)."""
 
     overrides = dict(scenario.overrides)
     overrides.update(parameters)
-    fd, path = tempfile.mkstemp(suffix=".yaml", prefix="mc_vehicle_")
-    os.close(fd)
-    try:
-        vehicle_yaml_with_overrides(scenario.vehicle, overrides, path)
-        vehicle = load_vehicle(path)
-        loop = DirectLoop(
-            loop_parameters(
-                overrides={
-                    "rig_sim": {
-                        "vehicle": path,
-                        "speed_kmh": float(scenario.speed_kmh),
-                        "excitation": scenario.excitation,
-                        "control_period_s": scenario.control_period_s,
-                        "physics_substeps": int(scenario.physics_substeps),
-                        "initial_wheelset_lateral_m": scenario.initial_wheelset_lateral_m,
-                    },
-                    "damper_ctrl": {
-                        "strategy": scenario.strategy,
-                        "control_period_s": scenario.control_period_s,
-                    },
-                    "current_driver": {"control_period_s": scenario.control_period_s},
-                }
-            )
-        )
-    finally:
-        os.unlink(path)
-    return loop, vehicle
+    vehicle = load_vehicle(scenario.vehicle, overrides)
+    period_s = scenario.control_period_s
+    parameters_by_node = loop_parameters(
+        overrides={
+            "rig_sim": {
+                "vehicle": scenario.vehicle,  # the label: the run uses ``vehicle`` itself
+                "speed_kmh": float(scenario.speed_kmh),
+                "excitation": scenario.excitation,
+                "control_period_s": period_s,
+                "physics_substeps": int(scenario.physics_substeps),
+                "initial_wheelset_lateral_m": scenario.initial_wheelset_lateral_m,
+            },
+            "damper_ctrl": {"strategy": scenario.strategy, "control_period_s": period_s},
+            "current_driver": {"control_period_s": period_s},
+        }
+    )
+    return DirectLoop(parameters_by_node, vehicle=vehicle), vehicle
 
 
 def _time_domain_steps(loop, scenario: Scenario) -> int:

@@ -17,6 +17,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -29,7 +30,7 @@ from rig_common.run_identity import new_run_id
 from rig_sim.core.excitation import make_excitation
 from rig_sim.core.hunting_monitor import HuntingMonitor
 from rig_sim.core.simulator import RigSimulator, SensorReading
-from rig_sim.core.vehicle import load_vehicle
+from rig_sim.core.vehicle import Vehicle, load_vehicle
 
 
 class OffStateDampers(Protocol):
@@ -367,23 +368,35 @@ class RealtimeSchedule:
 def excitation_from_text(text: str):
     """An excitation from a parameter string: ``none``, a name in config/excitation/, a YAML
     file, or an inline YAML mapping such as ``{type: sinusoidal, lateral_amplitude_m: 0.003,
-    wavelength_m: 20}``. Raises ValueError with the reason."""
-    import yaml
+    wavelength_m: 20}``. Raises ValueError with the reason.
 
+    The same text (and, for a file, the same file contents) gives the same object:
+    excitations are immutable (``at_distance`` is a pure function), and a random track's
+    synthesis took a third of building a study's run."""
     text = text.strip()
     if text in ("", "none"):
         return make_excitation({"type": "none"})
     if text.startswith("{"):
+        return _excitation_of(text, None)
+    try:
+        path = resolve_config("excitation", text)
+    except FileNotFoundError as error:
+        raise ValueError(f"excitation={text!r}: {error}") from None
+    stat = Path(path).stat()
+    return _excitation_of(text, (str(path), stat.st_mtime_ns, stat.st_size))
+
+
+@functools.lru_cache(maxsize=32)
+def _excitation_of(text: str, file: tuple[str, int, int] | None):
+    import yaml
+
+    if file is None:
         try:
             spec = yaml.safe_load(text)
         except yaml.YAMLError as error:
             raise ValueError(f"excitation={text!r} is not a YAML mapping: {error}") from None
     else:
-        try:
-            path = resolve_config("excitation", text)
-        except FileNotFoundError as error:
-            raise ValueError(f"excitation={text!r}: {error}") from None
-        spec = load_yaml(path, "excitation")
+        spec = load_yaml(file[0], "excitation")
     try:
         return make_excitation(spec)
     except (ValueError, TypeError, FileNotFoundError) as error:
@@ -624,14 +637,18 @@ PARAMETERS = (
 
 
 def build_rig_station(
-    values: dict, make_off_state_dampers: OffStateFactory | None = None
+    values: dict,
+    make_off_state_dampers: OffStateFactory | None = None,
+    vehicle: Vehicle | None = None,
 ) -> RigStation:
     """The rig's core from validated parameter values (node and direct mode alike).
 
     ``make_off_state_dampers`` builds the fail-safe force law from the ``damper``
-    parameter; without it the rig applies no force while its driver is silent."""
+    parameter; without it the rig applies no force while its driver is silent.
+    ``vehicle``: a validated vehicle to run instead of loading the ``vehicle`` parameter
+    (in-process studies that sample its parameters; Vehicle.with_overrides)."""
     values = resolve(PARAMETERS, values)
-    vehicle = load_vehicle(values["vehicle"])
+    vehicle = vehicle if vehicle is not None else load_vehicle(values["vehicle"])
     simulator = RigSimulator(
         vehicle,
         speed_mps=values["speed_kmh"] / 3.6,

@@ -363,6 +363,12 @@ class RigSimulator:
         """u = [y_r, y_r', theta] per wheelset at times tau after the current instant: (k, 3nw)."""
         return self.excitation_inputs(np.array([self.distance_m]), tau_s)[0]
 
+    def excitation_identity(self) -> tuple:
+        """What :meth:`excitation_inputs` depends on besides its arguments (the excitation
+        object, the speed, the wheelsets' positions): two simulators with equal identities
+        give equal inputs for equal arguments (the ensemble computes them once)."""
+        return (id(self.excitation), self._speed, self._x_ws.tobytes())
+
     def excitation_inputs(self, distances_m: np.ndarray, tau_s: np.ndarray) -> np.ndarray:
         """u at times tau after each of several roller distances, at the current speed:
         (n_distances, n_tau, 3nw); each wheelset sees the input at its own position.

@@ -98,19 +98,32 @@ def test_time_domain_run_indices():
     assert out["hunting_alarm"] in (0.0, 1.0)
 
 
-def test_vehicle_yaml_with_overrides(tmp_path):
+def test_a_vehicle_sampled_in_memory_runs_as_its_file_would(tmp_path):
+    """The Monte Carlo runs take their sampled vehicle in memory (Vehicle.with_overrides),
+    no longer through a temporary vehicle file: the same run, bit for bit."""
+    import yaml
+
+    from rig_common.resources import resolve_config
+    from rig_loop.composition import loop_parameters
+    from rig_loop.direct import DirectLoop
     from rig_sim.core.vehicle import load_vehicle
 
-    p = rl.vehicle_yaml_with_overrides(
-        "high_speed_train", {"contact.conicity": 0.4}, tmp_path / "v.yaml"
-    )
-    v = load_vehicle(p)
-    assert v.get("contact.conicity") == 0.4
-    assert v.get("primary.height_m") == load_vehicle("high_speed_train").get("primary.height_m")
-    with pytest.raises(ValueError):
-        rl.vehicle_yaml_with_overrides(
-            "high_speed_train", {"contact.conicity": -1.0}, tmp_path / "bad.yaml"
-        )
+    overrides = {"contact.conicity": 0.4, "secondary.lateral_damping_ns_per_m": 2.1e4}
+    data = yaml.safe_load(resolve_config("vehicles", "high_speed_train").read_text())
+    for key, value in overrides.items():
+        section, leaf = key.split(".", 1)
+        data[section][leaf] = value
+    (tmp_path / "v.yaml").write_text(yaml.safe_dump(data))
+
+    def run(vehicle_parameter, vehicle=None):
+        values = loop_parameters(overrides={"rig_sim": {"vehicle": vehicle_parameter}})
+        return DirectLoop(values, vehicle=vehicle).run(300).arrays()["positions"]
+
+    from_file = run(str(tmp_path / "v.yaml"))
+    in_memory = run("high_speed_train", load_vehicle("high_speed_train", overrides))
+    assert np.array_equal(from_file, in_memory)
+    with pytest.raises(ValueError, match="contact.conicity = -1.0"):
+        load_vehicle("high_speed_train", {"contact.conicity": -1.0})
 
 
 def _cli(argv):
