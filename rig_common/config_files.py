@@ -10,7 +10,7 @@ tables (rig_common.parameter_spec).
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from numpy.polynomial import polynomial
@@ -200,30 +200,33 @@ def _rising_curve(xs_key: str, xs: list[float], forces: list[float]) -> None:
 CurvePoints = Annotated[list[Number], Field(min_length=2)]
 
 
-class SpringCurve(Schema):
-    """The series spring of a Maxwell yaw damper (seed 002 §3.2): force against deflection."""
+class RisingCurve(Schema):
+    """A Maxwell yaw damper curve (seed 002 §3.2): ``force_n`` against the ``abscissa``
+    field, from (0, 0), strictly increasing, then the final slope."""
 
-    deflection_m: CurvePoints
+    abscissa: ClassVar[str]
     force_n: CurvePoints
+
+    @model_validator(mode="after")
+    def _rules(self) -> RisingCurve:
+        _rising_curve(self.abscissa, getattr(self, self.abscissa), self.force_n)
+        return self
+
+
+class SpringCurve(RisingCurve):
+    """The series spring: force against deflection."""
+
+    abscissa: ClassVar[str] = "deflection_m"
+    deflection_m: CurvePoints
     final_stiffness_n_per_m: Positive
 
-    @model_validator(mode="after")
-    def _rules(self) -> SpringCurve:
-        _rising_curve("deflection_m", self.deflection_m, self.force_n)
-        return self
 
+class DashpotCurve(RisingCurve):
+    """The dashpot: force against rate."""
 
-class DashpotCurve(Schema):
-    """The dashpot of a Maxwell yaw damper (seed 002 §3.2): force against rate."""
-
+    abscissa: ClassVar[str] = "rate_m_s"
     rate_m_s: CurvePoints
-    force_n: CurvePoints
     final_damping_ns_per_m: Positive
-
-    @model_validator(mode="after")
-    def _rules(self) -> DashpotCurve:
-        _rising_curve("rate_m_s", self.rate_m_s, self.force_n)
-        return self
 
 
 class YawDamperFile(Schema):
