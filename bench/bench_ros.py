@@ -9,7 +9,9 @@
    code adds to what rclpy itself costs. Floor and loop alternate ``--repeats`` times;
    the medians are reported. Both run on the nodes' executor (the subscription lane,
    ``RIG_EXECUTOR=lane``) and, once, both on rclpy's SingleThreadedExecutor
-   (``RIG_EXECUTOR=rclpy``) for comparison.
+   (``RIG_EXECUTOR=rclpy``) for comparison. Where the time goes: the marginal CPU per
+   step of each process (rig_sim, damper_ctrl, current_driver) beside the relay that
+   stands in its place (issue 18, item 4), from each child's rusage.
 2. Real time at 500 Hz and 1 kHz: deadline misses and period error (p50/p99/max) of
    rig_sim's own steps over ``--duration`` seconds, with the controller and driver up,
    beside two baselines run just before it with the same rate, scheduling and CPUs:
@@ -27,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -54,24 +57,47 @@ def _env(domain_id: int, executor: str = "lane") -> dict[str, str]:
     return env
 
 
+def _children_cpu_s() -> float:
+    """User + system CPU seconds of this process's reaped children so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _reap(process: subprocess.Popen, cpu: dict[str, float], name: str, timeout_s=15.0) -> None:
+    """Wait for ``process`` (killed after ``timeout_s``) and add its CPU seconds to
+    ``cpu[name]`` (the RUSAGE_CHILDREN delta across reaping it alone)."""
+    before = _children_cpu_s()
+    try:
+        process.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+    cpu[name] = cpu.get(name, 0.0) + _children_cpu_s() - before
+
+
 RING = (  # (in type, in topic, out type, out topic) of each hop after the origin
     ("RigSensors", "/b/sensors", "DamperCurrent", "/b/cmd"),
     ("DamperCurrent", "/b/cmd", "DamperForce", "/b/force"),
 )
 
 
-def _relay_ring(origin_args: list[str], executor: str, cpus=("", "", ""), timeout_s=600.0):
+def _relay_ring(
+    origin_args: list[str], executor: str, cpus=("", "", ""), timeout_s=600.0, cpu=None
+):
     """Run the origin (publishes /b/sensors, takes /b/force) and the two relays; its stdout.
-    ``cpus``: the processes' CPU lists, in rig_sim, damper_ctrl, current_driver order."""
+    ``cpus``: the processes' CPU lists, in rig_sim, damper_ctrl, current_driver order;
+    ``cpu``: a dict that receives each process's CPU seconds, under the node it stands for."""
+    cpu = {} if cpu is None else cpu
     domain_id = reserve_domain_id(150, 200)
     relay = [sys.executable, "-m", "bench.ros_relay"]
     relays: list[subprocess.Popen] = []
     try:
         env = _env(domain_id, executor)
         relays = [
-            subprocess.Popen([*relay, *hop, "--cpus", cpu], env=env, cwd=REPO)
-            for hop, cpu in zip(RING, cpus[1:], strict=True)
+            subprocess.Popen([*relay, *hop, "--cpus", cpu_list], env=env, cwd=REPO)
+            for hop, cpu_list in zip(RING, cpus[1:], strict=True)
         ]
+        before = _children_cpu_s()
         origin = subprocess.run(
             [*relay, "DamperForce", "/b/force", "RigSensors", "/b/sensors"]
             + ["--cpus", cpus[0], *origin_args],
@@ -81,22 +107,20 @@ def _relay_ring(origin_args: list[str], executor: str, cpus=("", "", ""), timeou
             text=True,
             timeout=timeout_s,
         )
+        cpu["rig_sim"] = _children_cpu_s() - before
     finally:  # also after a timeout: no relay outlives its domain ID
         for process in relays:
             process.terminate()
-        for process in relays:
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+        for name, process in zip(NODES[1:], relays, strict=True):
+            _reap(process, cpu, name, timeout_s=10)
         release_domain_id(domain_id)
     return origin.stdout + origin.stderr
 
 
-def raw_floor(steps: int, executor: str = "lane") -> float:
-    """Round trips per second of three bare relays over the loop's three hops."""
-    out = _relay_ring(["--origin", str(steps)], executor)
+def raw_floor(steps: int, executor: str = "lane", cpu=None) -> float:
+    """Round trips per second of three bare relays over the loop's three hops (``cpu``:
+    receives each relay's CPU seconds, under the node whose hop it relays)."""
+    out = _relay_ring(["--origin", str(steps)], executor, cpu=cpu)
     match = re.search(r"= ([\d.]+) steps/s", out)
     if not match:
         raise RuntimeError(f"raw floor failed: {out[-2000:]}")
@@ -115,8 +139,10 @@ def raw_realtime_floor(rate_hz: float, duration_s: float, priority: int, cpus) -
     return line
 
 
-def run_loop(overrides: dict, timeout_s: float, executor: str = "lane") -> str:
-    """Run the three installed executables until rig_sim's max_steps; its timing line."""
+def run_loop(overrides: dict, timeout_s: float, executor: str = "lane", cpu=None) -> str:
+    """Run the three installed executables until rig_sim's max_steps; its timing line
+    (``cpu``: receives each node's CPU seconds, start-up and shutdown included)."""
+    cpu = {} if cpu is None else cpu
     from ament_index_python.packages import get_package_prefix
 
     lib = Path(get_package_prefix("roller_rig")) / "lib" / "roller_rig"
@@ -129,6 +155,7 @@ def run_loop(overrides: dict, timeout_s: float, executor: str = "lane") -> str:
         env = _env(domain_id, executor)
         peers = [subprocess.Popen([str(lib / n), *args], env=env) for n in NODES[1:]]
         try:
+            before = _children_cpu_s()
             rig = subprocess.run(
                 [str(lib / "rig_sim"), *args],
                 env=env,
@@ -136,10 +163,12 @@ def run_loop(overrides: dict, timeout_s: float, executor: str = "lane") -> str:
                 text=True,
                 timeout=timeout_s,
             )
+            cpu["rig_sim"] = _children_cpu_s() - before
         finally:
             for peer in peers:
                 peer.terminate()
-                peer.wait(timeout=15)
+            for name, peer in zip(NODES[1:], peers, strict=True):
+                _reap(peer, cpu, name)
             release_domain_id(domain_id)
     line = next(
         (
@@ -191,9 +220,30 @@ def pacing_floor(rate_hz: float, duration_s: float, priority: int, cpus: str = "
     return line
 
 
-def _lockstep_rate(steps: int, executor: str) -> float:
-    line = run_loop({"rig_sim": {"max_steps": steps}}, timeout_s=600, executor=executor)
+def _lockstep_rate(steps: int, executor: str, cpu=None) -> float:
+    overrides = {"rig_sim": {"max_steps": steps}}
+    line = run_loop(overrides, timeout_s=600, executor=executor, cpu=cpu)
     return float(re.search(r"= ([\d.]+) steps/s", line).group(1))
+
+
+def _cpu_per_step_row(
+    steps: int, short: int, ours: list[dict], floor: list[dict], ours_short: dict, floor_short: dict
+) -> tuple[str, str, str]:
+    """Marginal CPU per loop step of each process, ours against the relay in its place:
+    (CPU of the ``steps`` runs, median over the repeats, minus CPU of one ``short`` run)
+    / (steps - short), so start-up and shutdown cancel."""
+
+    def per_step(runs: list[dict], short_run: dict, node: str) -> float:
+        return (_median([run[node] for run in runs]) - short_run[node]) / (steps - short) * 1e6
+
+    value = " / ".join(f"{per_step(ours, ours_short, node):.0f}" for node in NODES)
+    base = " / ".join(f"{per_step(floor, floor_short, node):.0f}" for node in NODES)
+    return (
+        f"ROS lock-step: CPU per step of {' / '.join(NODES)} [us]",
+        value,
+        f"{base} the raw relay in each one's place (origin / relay / relay); marginal: "
+        f"{steps}-step runs minus a {short}-step run",
+    )
 
 
 def _median(values: list[float]) -> float:
@@ -248,9 +298,16 @@ def measure(
 ) -> list[tuple[str, str, str]]:
     """Rows (figure, value, baseline measured in the same run) for the README table."""
     floors, ours = [], []
+    floor_cpu: list[dict] = []
+    our_cpu: list[dict] = []
     for _ in range(repeats):  # alternate, so a load change hits both alike
-        floors.append(raw_floor(steps, "lane"))
-        ours.append(_lockstep_rate(steps, "lane"))
+        floor_cpu.append({})
+        our_cpu.append({})
+        floors.append(raw_floor(steps, "lane", floor_cpu[-1]))
+        ours.append(_lockstep_rate(steps, "lane", our_cpu[-1]))
+    short, floor_short, our_short = steps // 5, {}, {}
+    raw_floor(short, "lane", floor_short)
+    _lockstep_rate(short, "lane", our_short)
     floor, rate = _median(floors), _median(ours)
     ratios = [o / f for o, f in zip(ours, floors, strict=True)]
     rclpy_floor, rclpy_rate = raw_floor(steps, "rclpy"), _lockstep_rate(steps, "rclpy")
@@ -267,6 +324,7 @@ def measure(
             f"{rclpy_rate:.0f}",
             f"{rclpy_floor:.0f} floor (ratio {rclpy_rate / rclpy_floor:.2f})",
         ),
+        _cpu_per_step_row(steps, short, our_cpu, floor_cpu, our_short, floor_short),
     ]
     if realtime:
         for rate_hz, priority, cpus, how in realtime_configurations():
