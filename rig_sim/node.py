@@ -109,8 +109,10 @@ class RigSimNode(Node):
             self.create_timer(
                 0.05, ros.locked(self.loop_lock, self._lockstep_supervisor), clock=steady
             )
-        else:
-            self.create_timer(0.05, ros.locked(self.loop_lock, self._wait_for_peers), clock=steady)
+        else:  # once: the stepping thread starts on the first tick (the timer is cancelled)
+            self._start_timer = self.create_timer(
+                0.05, ros.locked(self.loop_lock, self._wait_for_peers), clock=steady
+            )
         self.get_logger().info(
             f"run {self.station.run_id}: {self.values['vehicle']} at "
             f"{self.values['speed_kmh']} km/h, {self.values['mode']}, "
@@ -256,6 +258,9 @@ class RigSimNode(Node):
 
     # ------------------------------------------------------------------ realtime
     def _wait_for_peers(self) -> None:
+        # each tick of rclpy's executor cost ~2 ms of Python here (py-spy, issue 18 item 4):
+        # a 20 Hz timer left running took ~5 % of a core from the stepping thread
+        self._start_timer.cancel()
         if self.started:
             return
         self.started = True  # realtime runs with or without peers: the fail-safe covers them
