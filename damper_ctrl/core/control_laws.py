@@ -235,11 +235,14 @@ class SemiActiveController:
     def fixed_current_a(self) -> float | None:
         """The current (A) of a fixed-current strategy (passive_off 0 A, passive_on,
         constant), None for the feedback laws (skyhook, groundhook, hybrid)."""
-        return {
-            "passive_off": 0.0,
-            "passive_on": self.passive_on_current_a,
-            "constant": self._constant,
-        }.get(self._strategy)
+        strategy = self._strategy  # compares, not a dict per call: on the hot path
+        if strategy == "passive_off":
+            return 0.0
+        if strategy == "passive_on":
+            return self.passive_on_current_a
+        if strategy == "constant":
+            return self._constant
+        return None
 
     @property
     def caps_current(self) -> bool:
