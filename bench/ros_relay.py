@@ -85,7 +85,7 @@ def main() -> int:
     parser.add_argument("--cpus", default="", help="pin the process (taskset list syntax)")
     args = parser.parse_args()
     ros.default_to_localhost()
-    rclpy.init()
+    ros.init_ros()  # as the nodes: SIGTERM ends the spin between callbacks
     ros.pin_process(args.cpus)
     node = rclpy.create_node(f"relay_{args.out_topic.strip('/').replace('/', '_')}")
     publisher = node.create_publisher(
