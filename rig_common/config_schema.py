@@ -96,7 +96,7 @@ def config_error(error: ValidationError, model: type[BaseModel], source: str | P
     first (a misspelt key is also a missing one: the misspelling is the news)."""
     errors = error.errors()
     detail = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
-    loc = [str(part) if isinstance(part, str) else part for part in detail["loc"]]
+    loc = list(detail["loc"])
     value = detail["input"]
     cause = (detail.get("ctx") or {}).get("error")
     if isinstance(cause, KeyRule):
@@ -108,12 +108,9 @@ def config_error(error: ValidationError, model: type[BaseModel], source: str | P
         rule = f"the key {rule}"
     key = dotted(loc)
     if detail["type"] == "extra_forbidden":
-        known = fields_at(model, loc[:-1])
-        name = f"{dotted(loc[:-1])}.{loc[-1]}" if len(loc) > 1 else str(loc[-1])
         prefix = f"{dotted(loc[:-1])}." if len(loc) > 1 else ""
-        return unknown_key(
-            name, [prefix + k for k in known], source=source, what="key", value=value
-        )
+        known = [prefix + name for name in fields_at(model, loc[:-1])]
+        return unknown_key(key, known, source=source, what="key", value=value)
     if detail["type"] == "missing":
         return ConfigError("missing (required)", source=source, key=key)
     return ConfigError(rule, source=source, key=key, value=value)
