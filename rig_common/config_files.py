@@ -57,18 +57,33 @@ class DriverSection(Schema):
     watchdog_timeout_s: Positive
 
 
-def bounded_bouc_wen(gamma_key: str, gamma: float, beta: float) -> None:
-    """Bouc-Wen's z stays bounded (gamma + beta > 0), and the linearly implicit step
-    needs a non-negative hysteretic decay (gamma >= |beta|); Spencer 1997, seed 000 Eq. 6.3."""
-    if gamma + beta <= 0:
-        raise KeyRule(gamma_key, gamma, f"gamma + beta = {gamma + beta} must be > 0 (bounded z)")
-    if gamma < abs(beta):
-        raise KeyRule(gamma_key, gamma, f"must be >= |beta| = {abs(beta)}")
+class BoucWenParameters(Schema):
+    """The Bouc-Wen part every MR model shares (Spencer 1997; seed 000 Eq. 6.3): ``A``,
+    ``n`` and the ``gamma``/``beta`` pair, named per model (``gamma_key``, ``beta_key``).
+    z stays bounded (gamma + beta > 0), and the linearly implicit step needs a
+    non-negative hysteretic decay (gamma >= |beta|)."""
+
+    gamma_key: ClassVar[str]
+    beta_key: ClassVar[str]
+    A: Positive
+    n: AtLeastOne
+
+    @model_validator(mode="after")
+    def _bounded(self) -> BoucWenParameters:
+        gamma, beta = getattr(self, self.gamma_key), getattr(self, self.beta_key)
+        if gamma + beta <= 0:
+            rule = f"gamma + beta = {gamma + beta} must be > 0 (bounded z)"
+            raise KeyRule(self.gamma_key, gamma, rule)
+        if gamma < abs(beta):
+            raise KeyRule(self.gamma_key, gamma, f"must be >= |beta| = {abs(beta)}")
+        return self
 
 
-class SpencerParameters(Schema):
+class SpencerParameters(BoucWenParameters):
     """Modified Bouc-Wen coefficients, Spencer 1997 (SI units, voltage in V)."""
 
+    gamma_key: ClassVar[str] = "gamma_per_m2"
+    beta_key: ClassVar[str] = "beta_per_m2"
     c0a_ns_per_m: Positive
     c0b_ns_per_m_v: NonNegative
     k0_n_per_m: NonNegative
@@ -80,21 +95,20 @@ class SpencerParameters(Schema):
     alpha_b_n_per_m_v: NonNegative
     gamma_per_m2: Number
     beta_per_m2: Number
-    A: Positive
-    n: AtLeastOne
     eta_per_s: Positive
 
     @model_validator(mode="after")
-    def _rules(self) -> SpencerParameters:
+    def _voltage_acts(self) -> SpencerParameters:
         if self.alpha_b_n_per_m_v + self.c0b_ns_per_m_v + self.c1b_ns_per_m_v <= 0:
             raise KeyRule("alpha_b_n_per_m_v", self.alpha_b_n_per_m_v, "no voltage effect")
-        bounded_bouc_wen("gamma_per_m2", self.gamma_per_m2, self.beta_per_m2)
         return self
 
 
-class LargeScaleParameters(Schema):
+class LargeScaleParameters(BoucWenParameters):
     """Seed 000 Eq. 6.1-6.3; the lists are polynomials in current (A), ascending powers."""
 
+    gamma_key: ClassVar[str] = "gamma"
+    beta_key: ClassVar[str] = "beta"
     alpha_n: NumberList
     a1_ns_per_m: NumberList
     a2_s_per_m: NumberList
@@ -105,13 +119,6 @@ class LargeScaleParameters(Schema):
     f0_n: Number
     gamma: Number
     beta: Number
-    A: Positive
-    n: AtLeastOne
-
-    @model_validator(mode="after")
-    def _rules(self) -> LargeScaleParameters:
-        bounded_bouc_wen("gamma", self.gamma, self.beta)
-        return self
 
 
 class MRDamperFile(Schema):
