@@ -31,20 +31,23 @@ CHILD = textwrap.dedent(
     received = []
     node.create_subscription(String, "flood", received.append, LOOP_QOS)
     publisher = node.create_publisher(String, "flood", LOOP_QOS)
-    ready = threading.Event()
+    ready, spun = threading.Event(), threading.Event()
 
-    def flood():
+    def flood():  # until the spin has ended: then the node is destroyed
         message = String(data="x" * 64)
-        while rclpy.ok():
+        while not spun.is_set():
             publisher.publish(message)
             if len(received) > 200:
                 ready.set()
 
-    threading.Thread(target=flood, daemon=True).start()
+    flooder = threading.Thread(target=flood, daemon=True)
+    flooder.start()
     announce = lambda: ready.wait() and print("flooded", flush=True)  # noqa: E731
     threading.Thread(target=announce, daemon=True).start()
     code = spin_nodes([node], node.context)
     print(f"spin returned {code} after {len(received)} messages", flush=True)
+    spun.set()
+    flooder.join()
     node.destroy_node()
     rclpy.try_shutdown()
     """
@@ -86,6 +89,7 @@ def test_a_signal_during_start_up_stops_the_node_cleanly(ros_env, executable):
     )
     try:
         _wait_for_stop_handler(child.pid)  # then the node's imports begin: seconds
+        assert not _kernels_loaded(child.pid), "the stop handler came only after the imports"
         child.send_signal(signal.SIGINT)
         _, err = child.communicate(timeout=120)
     finally:
@@ -107,3 +111,10 @@ def _wait_for_stop_handler(pid: int, timeout_s: float = 60.0) -> None:
             return
         time.sleep(0.005)
     raise AssertionError(f"process {pid} installed no SIGTERM handler in {timeout_s} s")
+
+
+def _kernels_loaded(pid: int) -> bool:
+    """Whether the process has mapped llvmlite (numba's compiler, loaded by the node's
+    kernel imports): a handler installed before the imports finds it not yet there."""
+    with open(f"/proc/{pid}/maps") as maps:
+        return "llvmlite" in maps.read()
