@@ -27,21 +27,26 @@ from rig_sim.core.vehicle import Vehicle
 
 @dataclass
 class Recording:
-    """Per-step signals of a run (row k = step k), for metrics and comparisons."""
+    """Per-step signals of a run (row k = step k), for metrics and comparisons.
+
+    A run that records step by step appends to lists; the batched kernel's runs hold one
+    (n_steps, k) array per signal instead (the same rows: indexing, ``len`` and
+    :meth:`arrays` behave alike), so ``arrays()`` does not restack 10 000 rows per run."""
 
     period_s: float
     dof_names: tuple[str, ...]
     damper_names: tuple[str, ...]
-    positions: list[np.ndarray] = field(default_factory=list)
-    velocities: list[np.ndarray] = field(default_factory=list)
-    bogie_frame_lateral_accel: list[np.ndarray] = field(default_factory=list)
-    carbody_lateral_accel: list[np.ndarray] = field(default_factory=list)
-    damper_force: list[np.ndarray] = field(default_factory=list)
-    coil_current: list[np.ndarray] = field(default_factory=list)
-    lateral_contact_force: list[np.ndarray] = field(default_factory=list)
-    speed_mps: list[float] = field(default_factory=list)
+    positions: list[np.ndarray] | np.ndarray = field(default_factory=list)
+    velocities: list[np.ndarray] | np.ndarray = field(default_factory=list)
+    bogie_frame_lateral_accel: list[np.ndarray] | np.ndarray = field(default_factory=list)
+    carbody_lateral_accel: list[np.ndarray] | np.ndarray = field(default_factory=list)
+    damper_force: list[np.ndarray] | np.ndarray = field(default_factory=list)
+    coil_current: list[np.ndarray] | np.ndarray = field(default_factory=list)
+    lateral_contact_force: list[np.ndarray] | np.ndarray = field(default_factory=list)
+    speed_mps: list[float] | np.ndarray = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """One array per signal (row k = step k); shares memory with array-held signals."""
         return {
             name: np.asarray(getattr(self, name))
             for name in (

@@ -340,8 +340,8 @@ class RunResult:
         returns (with ``record_every`` > 1: every ``record_every``-th step)."""
         rec = Recording(self.period_s * self.record_every, self.dof_names, self.damper_names)
         for key in SIGNALS:
-            setattr(rec, key, list(self.signals[key]))
-        rec.speed_mps = [self.speed_mps] * len(rec.positions)
+            setattr(rec, key, np.ascontiguousarray(self.signals[key]))  # as a row stack
+        rec.speed_mps = np.full(len(rec.positions), self.speed_mps)
         return rec
 
 

@@ -25,6 +25,7 @@ and REFERENCE.md §2 (Wickens' linear wheelset); roller-rig correction see ``doc
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -424,6 +425,19 @@ class LateralModel:
             self._cache.clear()
         self._cache[key] = A
         return A
+
+    def state_matrices(self, speeds_mps: Sequence[float]) -> np.ndarray:
+        """:meth:`state_matrix` at each speed, stacked (n_speeds, n_state, n_state), the
+        same numbers built at once: only the creep damping depends on V, and each of its
+        entries is one term c/V, so C_creep(V) = C_creep(1 m/s)/V exactly."""
+        speeds = np.array([_check_speed(V) for V in speeds_mps])
+        n = self.n_dof
+        stack = np.repeat(self.state_matrix(speeds[0])[None], len(speeds), axis=0)
+        minv = 1.0 / self._static["mass"]
+        creep_damping_per_mps = self.contact_matrices(1.0)[0]
+        damping = self._static["C_susp"][None] + creep_damping_per_mps[None] / speeds[:, None, None]
+        stack[:, n : 2 * n, n : 2 * n] = -minv[None, :, None] * damping
+        return stack
 
     def force_input_matrix(self) -> np.ndarray:
         """B_g (n_state×n): maps a generalised force vector g (N, N·m) to x'."""

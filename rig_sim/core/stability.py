@@ -102,6 +102,13 @@ def least_damping_ratio(model: LateralModel, speed_mps: float) -> float:
     return float(damping_ratio(w).min())
 
 
+def least_damping_ratios(model: LateralModel, speeds_mps: Sequence[float]) -> np.ndarray:
+    """:func:`least_damping_ratio` at each speed, the eigenvalue problems solved in one
+    stacked ``eigvals`` call (numpy loops over the stack in C: a critical-speed scan of
+    60 speeds spends its time in LAPACK, not in 60 Python round trips)."""
+    return damping_ratio(np.linalg.eigvals(model.state_matrices(speeds_mps))).min(axis=1)
+
+
 @dataclass
 class ModeTracks:
     """Eigenvalues tracked continuously over a speed grid."""
@@ -253,7 +260,7 @@ def critical_speeds(
     spacing could be missed: raise ``n_grid`` for unusual vehicles.
     """
     speeds = np.linspace(v_min, v_max, n_grid)
-    zmin = np.array([least_damping_ratio(model, V) for V in speeds])
+    zmin = least_damping_ratios(model, speeds)
     overall = None
     idx = np.nonzero((zmin[:-1] > 0) & (zmin[1:] <= 0))[0]
     if zmin[0] <= 0:
@@ -314,7 +321,7 @@ def critical_speed(vehicle: Vehicle, v_min: float = 5.0, v_max: float = 250.0, *
     """Overall linear critical speed (m/s) of a vehicle, NaN when stable on [v_min, v_max]."""
     model = build_model(vehicle, **build_kw)
     speeds = np.linspace(v_min, v_max, 60)
-    zmin = np.array([least_damping_ratio(model, V) for V in speeds])
+    zmin = least_damping_ratios(model, speeds)
     if zmin[0] <= 0:
         return float(v_min)
     idx = np.nonzero((zmin[:-1] > 0) & (zmin[1:] <= 0))[0]

@@ -10,6 +10,7 @@ import pytest
 from rig_sim.core.stability import (
     critical_speeds,
     least_damping_ratio,
+    least_damping_ratios,
     modes,
     routh_hurwitz_single_wheelset,
     sensitivity,
@@ -172,3 +173,20 @@ def test_mr_equivalent_damping_equals_passive():
     a = build_model(v).state_matrix(80.0)
     b = build_model(v, mr_equivalent_damping_ns_per_m=c).state_matrix(80.0)
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "vehicle", ["high_speed_train", "sun2013_15dof", "commuter_17dof", "addis_ababa_lrv"]
+)
+def test_the_stacked_speed_scan_solves_the_same_eigenproblems_as_one_speed_at_a_time(vehicle):
+    """The critical-speed scan builds A(V) for all speeds at once (creep damping as
+    C(1 m/s)/V) and solves them in one stacked call (issue 18, item 1): the same matrices
+    and the same least damping ratios, bit for bit, as state_matrix and
+    least_damping_ratio speed by speed."""
+    model = build_model(load_vehicle(vehicle))
+    speeds = np.linspace(5.0, 600.0, 60)
+    stack = model.state_matrices(speeds)
+    for A, V in zip(stack, speeds, strict=True):
+        assert np.array_equal(A, model.state_matrix(float(V)))
+    one_by_one = [least_damping_ratio(model, float(V)) for V in speeds]
+    assert np.array_equal(least_damping_ratios(model, speeds), one_by_one)
