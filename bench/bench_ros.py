@@ -12,15 +12,16 @@
    (``RIG_EXECUTOR=rclpy``) for comparison. Where the time goes: the marginal CPU per
    step of each process (rig_sim, damper_ctrl, current_driver) beside the relay that
    stands in its place (issue 18, item 4), from each child's rusage.
-2. Real time at 500 Hz and 1 kHz: deadline misses and period error (p50/p99/max) of
-   rig_sim's own steps over ``--duration`` seconds, with the controller and driver up,
-   beside two baselines run just before it with the same rate, scheduling and CPUs:
-   the raw rclpy relay ring paced like rig_sim (prebuilt messages, no physics, no
-   control: what rclpy itself manages at that rate) and the machine's pacing floor (a
-   bare thread on the same RealtimeSchedule, doing nothing but wake on time). Both rates
-   with the defaults, then 1 kHz with ``cpu_affinity``: rig_sim on one CPU and
-   damper_ctrl and current_driver on another (normal scheduling), and rig_sim on one CPU
-   with ``realtime_priority: 50`` (SCHED_FIFO), the peers free.
+2. Real time at 500 Hz and 1 kHz: deadline misses, step+publish p99 and period error
+   (p50/p99/max) of rig_sim's own steps over ``--duration`` seconds, with the controller
+   and driver up, beside two baselines run just before it with the same rate,
+   scheduling and CPUs: the raw rclpy relay ring paced like rig_sim (prebuilt messages,
+   no physics, no control: what rclpy itself manages at that rate) and the machine's
+   pacing floor (a bare thread on the same RealtimeSchedule, doing nothing but wake on
+   time), with the ratios to the ring and their targets (issue 18, item 3). Both rates
+   with the defaults (SCHED_FIFO 50, rig_sim confined to one CPU), then 1 kHz as a
+   machine without the FIFO privilege runs: normal scheduling unpinned, and rig_sim on
+   one CPU with damper_ctrl and current_driver on another.
 Every participant uses its own ROS_DOMAIN_ID and loopback-only discovery.
 """
 
@@ -251,46 +252,75 @@ def _median(values: list[float]) -> float:
     return ordered[len(ordered) // 2]
 
 
-def _realtime_rows(rate_hz: int, how: str, duration_s: float, line: str, ring: str, floor: str):
-    def parse(text: str):
-        misses = re.search(r"deadline misses (\d+) \(([\d.]+) %\)", text)
-        errors = re.search(r"p50 ([\d.]+) ms p99 ([\d.]+) ms max ([\d.]+) ms", text)
-        return f"{misses.group(1)} ({misses.group(2)} %)", "{} / {} / {}".format(*errors.groups())
+def _step_counts(text: str) -> tuple[int, float, tuple[str, str, str], str]:
+    """(misses, their %, period error p50/p99/max, step+publish p99) of a timing line."""
+    misses = re.search(r"deadline misses (\d+) \(([\d.]+) %\)", text)
+    errors = re.search(r"p50 ([\d.]+) ms p99 ([\d.]+) ms max ([\d.]+) ms", text)
+    publish = re.search(r"step\+publish p50 [\d.]+ ms p99 ([\d.]+) ms", text)
+    return int(misses.group(1)), float(misses.group(2)), errors.groups(), publish.group(1)
 
-    (misses, errors), (r_misses, r_errors), (f_misses, f_errors) = map(parse, (line, ring, floor))
+
+def miss_ratio(ours: int, ring: int) -> float:
+    """Our deadline misses over the ring's, each counted as at least one (a 60 s run at
+    1 kHz resolves one miss in 60 000: two clean runs compare as equal, 1.0)."""
+    return max(ours, 1) / max(ring, 1)
+
+
+def _realtime_rows(
+    rate_hz: int, how: str, duration_s: float, line: str, ring: str, floor: str, target: str
+):
+    (misses, pct, errors, publish), (r_misses, r_pct, r_errors, r_publish), floor_counts = map(
+        _step_counts, (line, ring, floor)
+    )
+    ratio = miss_ratio(misses, r_misses)
+    publish_ratio = float(publish) / float(r_publish)
     return [
         (
             f"ROS real time {rate_hz} Hz{how}, {duration_s:.0f} s: deadline misses",
-            misses,
-            f"target < 0.1 %; raw rclpy relay ring {r_misses}; machine pacing floor {f_misses}",
+            f"{misses} ({pct:.3f} %)",
+            f"raw rclpy relay ring {r_misses} ({r_pct:.3f} %): ratio {ratio:.2f}"
+            f"{f', target <= {target}' if target else ''}; machine pacing floor "
+            f"{floor_counts[0]} ({floor_counts[1]:.3f} %)",
         ),
         (
-            f"ROS real time {rate_hz} Hz{how}: period error p50 / p99 / max [ms]",
-            errors,
-            f"period {1e3 / rate_hz:.0f} ms; raw ring {r_errors}; pacing floor {f_errors}",
+            f"ROS real time {rate_hz} Hz{how}: step+publish p99 [ms]",
+            publish,
+            f"raw ring {r_publish}: ratio {publish_ratio:.1f}"
+            f"{', target <= 2' if target else ''}; period error p50 / p99 / max "
+            f"{' / '.join(errors)} (ring {' / '.join(r_errors)})",
         ),
     ]
 
 
-def realtime_configurations() -> list[tuple[int, int, tuple[str, str, str], str]]:
-    """(rate, SCHED_FIFO priority, CPUs of rig_sim/damper_ctrl/current_driver, label):
-    the defaults at 500 Hz and 1 kHz, then the best two set-ups measured at 1 kHz
-    (docs/performance.md): rig_sim on one CPU and the peers on another with normal
-    scheduling, and rig_sim on one CPU with SCHED_FIFO 50 and the peers free (pinned to
-    the other CPU they ran worse: it alone could not carry both)."""
-    free = ("", "", "")
-    configurations = [(500, 0, free, ""), (1000, 0, free, "")]
-    available = sorted(os.sched_getaffinity(0))
-    if len(available) >= 2:
-        rig, peers = str(available[0]), str(available[-1])
-        configurations += [
-            (1000, 0, (rig, peers, peers), f", rig_sim on CPU {rig}, peers on CPU {peers}"),
-            (1000, 50, (rig, "", ""), f", rig_sim on CPU {rig}, peers free"),
-        ]
-    return [
-        (rate, priority, cpus, label + (f", SCHED_FIFO {priority}" if priority else ""))
-        for rate, priority, cpus, label in configurations
+def realtime_configurations() -> list[tuple[int, dict, tuple[int, tuple[str, str, str]], str, str]]:
+    """(rate, rig_sim's overrides, the ring's (SCHED_FIFO priority, CPUs of rig_sim /
+    damper_ctrl / current_driver), label, miss-ratio target): the defaults at 500 Hz and
+    1 kHz (SCHED_FIFO 50, rig_sim confined to one CPU: rig_station.stepping_placement; the
+    ring and the pacing floor get the same placement), then the two set-ups without the
+    FIFO privilege at 1 kHz: normal scheduling unpinned (the default until issue 18) and
+    rig_sim on one CPU with the peers on another."""
+    from rig_sim.core.rig_station import PARAMETERS, stepping_placement
+
+    usable = sorted(os.sched_getaffinity(0))
+    priority = next(spec.default for spec in PARAMETERS if spec.name == "realtime_priority")
+    placed = stepping_placement(priority, "", usable, 1)
+    default_ring = (priority if placed.fifo else 0, (placed.confine_to, "", ""))
+    default_how = (
+        f", default (SCHED_FIFO {priority}, rig_sim on CPU {placed.confine_to})"
+        if placed.fifo
+        else f", default ({placed.note})"
+    )
+    configurations = [
+        (500, {}, default_ring, default_how, "1.2"),
+        (1000, {}, default_ring, default_how, "1.2"),
+        (1000, {"realtime_priority": 0}, (0, ("", "", "")), ", realtime_priority 0 (normal)", ""),
     ]
+    if len(usable) >= 2:
+        rig, peers = str(usable[0]), str(usable[-1])
+        pinned = {"realtime_priority": 0, "cpu_affinity": rig}
+        how = f", realtime_priority 0, rig_sim on CPU {rig}, peers on CPU {peers}"
+        configurations.append((1000, pinned, (0, (rig, peers, peers)), how, ""))
+    return configurations
 
 
 def measure(
@@ -327,21 +357,23 @@ def measure(
         _cpu_per_step_row(steps, short, our_cpu, floor_cpu, our_short, floor_short),
     ]
     if realtime:
-        for rate_hz, priority, cpus, how in realtime_configurations():
+        for rate_hz, rig_overrides, (priority, cpus), how, target in realtime_configurations():
             period = 1.0 / rate_hz
             floor_line = pacing_floor(rate_hz, duration_s, priority, cpus[0])
             ring_line = raw_realtime_floor(rate_hz, duration_s, priority, cpus)
+            peer_cpus = {"damper_ctrl": cpus[1], "current_driver": cpus[2]}
             line = run_loop(
                 {
                     "rig_sim": {
                         "mode": "realtime",
                         "control_period_s": period,
                         "max_steps": int(duration_s * rate_hz),
-                        "realtime_priority": priority,
-                        "cpu_affinity": cpus[0],
+                        **rig_overrides,
                     },
-                    "damper_ctrl": {"control_period_s": period, "cpu_affinity": cpus[1]},
-                    "current_driver": {"control_period_s": period, "cpu_affinity": cpus[2]},
+                    **{
+                        node: {"control_period_s": period} | ({"cpu_affinity": cpu} if cpu else {})
+                        for node, cpu in peer_cpus.items()
+                    },
                 },
                 timeout_s=duration_s * 3 + 120,
             )
@@ -350,7 +382,7 @@ def measure(
                 f"  (pacing floor: {floor_line})",
                 flush=True,
             )
-            rows += _realtime_rows(rate_hz, how, duration_s, line, ring_line, floor_line)
+            rows += _realtime_rows(rate_hz, how, duration_s, line, ring_line, floor_line, target)
     return rows
 
 

@@ -17,7 +17,7 @@
     startup_timeout_s: 60.0            # wall-clock wait for the other two nodes [s]
     realtime_factor: 1.0               # realtime: sim seconds per wall second
     realtime_max_catch_up: 10          # realtime: overdue periods caught up on, beyond: skipped
-    realtime_priority: 0               # realtime: SCHED_FIFO priority (0: normal scheduling)
+    realtime_priority: 50              # realtime: SCHED_FIFO priority, rig_sim confined to one CPU unless cpu_affinity is set (0: normal)
     max_steps: 0                       # stop after N steps (0: run until stopped)
     state_publish_every: 1             # /rig/state every N steps (0: never; none without subscribers)
     clock_publish_every: 1             # /clock every N steps

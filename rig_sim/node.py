@@ -30,7 +30,7 @@ from rig_common.parameter_spec import DEFAULT_NAMESPACE
 from rig_loop.composition import build_rig
 from rig_ros_common import ros_support as ros
 from rig_ros_common.loop_peers import PublisherCensus, RecorderGate
-from rig_sim.core.rig_station import PARAMETERS, RealtimeSchedule
+from rig_sim.core.rig_station import PARAMETERS, RealtimeSchedule, stepping_placement
 
 # lockstep start: the force publishers unchanged this long [s]; 4 periods of the loopback
 # profile's 0.25 s participant announcements (config/dds/fastdds_localhost.xml), within
@@ -276,9 +276,7 @@ class RigSimNode(Node):
         # e.g. while the executor thread builds /diagnostics.
         sys.setswitchinterval(2e-4)
         gc.freeze()
-        self.scheduling = realtime_scheduling(self.values["realtime_priority"])
-        if self.values["realtime_priority"] and self.scheduling.startswith("normal"):
-            self.get_logger().warn(f"realtime scheduling not available: {self.scheduling}")
+        self.scheduling = self._place_stepping()
         wall_period = self.period_s / self.values["realtime_factor"]
         lock = self.loop_lock
         with lock:
@@ -306,6 +304,29 @@ class RigSimNode(Node):
         except Exception as error:  # noqa: BLE001 - ends the run, re-raised by main()
             if not self.finished.done() and self.context.ok():
                 self.finished.set_exception(error)
+
+    def _place_stepping(self) -> str:
+        """(stepping thread) Pin and raise the stepping as stepping_placement decides;
+        what was set, for /diagnostics."""
+        import os
+
+        priority = self.values["realtime_priority"]
+        nodes = len(self.executor.get_nodes()) if self.executor is not None else 1
+        placement = stepping_placement(
+            priority, self.values["cpu_affinity"], sorted(os.sched_getaffinity(0)), nodes
+        )
+        if placement.confine_to:
+            ros.pin_process(placement.confine_to)
+        if not placement.fifo:
+            self.get_logger().info(f"realtime scheduling: {placement.note}")
+            return placement.note
+        scheduling = realtime_scheduling(priority)
+        if scheduling.startswith("normal"):
+            self.get_logger().warn(f"realtime scheduling not available: {scheduling}")
+            return scheduling
+        where = f"; {placement.note}" if placement.note else ""
+        self.get_logger().info(f"realtime scheduling: {scheduling}{where}")
+        return scheduling + where
 
     def timing_summary(self) -> str:
         """One line on loop timing, printed at the end of a run (bench/bench_ros.py reads it)."""

@@ -62,6 +62,8 @@ class CurrentDriverNode(Node):
         self._message.header.frame_id = "rig"
         self._damper_names: list[str] = []
         self._early_command: DamperCurrent | None = None
+        self._last_answer_wall: float | None = None  # monotonic [s]
+        self._longest_answer_gap_s = 0.0  # since the last /diagnostics report
 
     def _on_command(self, msg: DamperCurrent) -> None:
         if self.follower.may_adopt(msg.run_id, time.monotonic()):
@@ -121,6 +123,12 @@ class CurrentDriverNode(Node):
         out.force = ros.to_float_array(answer.force_n)
         out.coil_current = ros.to_float_array(answer.coil_current_a)
         self.force_pub.publish(out)
+        now = time.monotonic()
+        if self._last_answer_wall is not None:
+            self._longest_answer_gap_s = max(
+                self._longest_answer_gap_s, now - self._last_answer_wall
+            )
+        self._last_answer_wall = now
 
     def _publish_diagnostics(self) -> None:
         station, driver = self.station, self.station.driver
@@ -140,10 +148,14 @@ class CurrentDriverNode(Node):
             if last is None
             else ",".join(f"{c:.4f}" for c in last.coil_current_a),
             "last_answered_step": -1 if last is None else last.answers_step_index,
+            # wall time between two published forces, longest since the previous report:
+            # whether the driver answered in time, told apart from forces lost on the way
+            "longest_answer_gap_ms": f"{self._longest_answer_gap_s * 1e3:.1f}",
             **self.follower.as_dict(),
         }
         values.update({f"commands_{k}": v for k, v in station.command_counters.as_dict().items()})
         values.update({f"sensors_{k}": v for k, v in station.sensor_counters.as_dict().items()})
+        self._longest_answer_gap_s = 0.0
         self.diagnostics_pub.publish(
             ros.diagnostic_array(
                 self,

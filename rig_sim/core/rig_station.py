@@ -15,7 +15,7 @@ import array
 import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -251,6 +251,42 @@ class RigStation:
             self.reading.step_index,
             self._last_finite_position,
         )
+
+
+@dataclass(frozen=True)
+class SteppingPlacement:
+    """Where and how rig_sim's realtime stepping runs (:func:`stepping_placement`)."""
+
+    fifo: bool  # ask for SCHED_FIFO at realtime_priority
+    confine_to: str  # CPU list (taskset syntax) to pin the process to first; "": leave it
+    note: str  # why, for the log and /diagnostics ("" when it is just what was asked)
+
+
+def stepping_placement(
+    priority: int, cpu_affinity: str, usable_cpus: Sequence[int], nodes_in_process: int
+) -> SteppingPlacement:
+    """SCHED_FIFO for the stepping thread only where it cannot starve the peers (issue 18,
+    item 3). Unpinned, a FIFO rig_sim can take every CPU: on 2 cores the driver's 20 ms
+    watchdog once took 300 ms to trip. So a FIFO rig_sim without ``cpu_affinity`` first
+    confines its process to one CPU, the last it may use, and leaves the others to the
+    peers; with a single CPU, or sharing its process with other nodes (rig_bringup's
+    default: FIFO would then cover their threads too), it keeps normal scheduling.
+    An explicit ``cpu_affinity`` is the user's placement and is kept as it is."""
+    if priority <= 0:
+        return SteppingPlacement(False, "", "normal (realtime_priority 0)")
+    if cpu_affinity:
+        return SteppingPlacement(True, "", "")
+    if nodes_in_process > 1:
+        return SteppingPlacement(
+            False,
+            "",
+            f"normal: rig_sim shares its process with {nodes_in_process - 1} other node(s); "
+            "set cpu_affinity to use SCHED_FIFO there",
+        )
+    if len(usable_cpus) < 2:
+        return SteppingPlacement(False, "", "normal: SCHED_FIFO needs a CPU left for the peers")
+    cpu = str(max(usable_cpus))
+    return SteppingPlacement(True, cpu, f"confined to CPU {cpu}, the others left to the peers")
 
 
 class RealtimeSchedule:
@@ -518,11 +554,11 @@ PARAMETERS = (
     ),
     _spec(
         "realtime_priority",
-        0,
+        50,
         "realtime: SCHED_FIFO priority of rig_sim's threads (stepping thread +1), as "
-        "ros2_control does, for a machine with a core to spare; 0 (default): normal "
-        "scheduling (on 2 cores, priority 50 starved the driver: its 20 ms watchdog took "
-        "300 ms to trip); without the privilege rig_sim warns and runs normally",
+        "ros2_control's default; without cpu_affinity rig_sim first confines itself to one "
+        "CPU so the peers keep the others (stepping_placement); 0: normal scheduling; "
+        "without the privilege rig_sim warns and runs normally",
         minimum=0,
         maximum=98,
     ),

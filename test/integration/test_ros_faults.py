@@ -3,7 +3,8 @@ diverging simulation, a second force publisher, a flood of stale and foreign for
 
 Real processes, real DDS on loopback (each test process has its own ROS_DOMAIN_ID). Each
 test but the flood's reproduces a finding of issue 15 and fails on the code before the
-fix (f5fd2bd); the flood test measures what a flood costs (item 6 is not fully met). The
+fix (f5fd2bd); the flood test fails on a fail-safe entry while the driver answered in
+time (item 6; docs/reliability.md has what earlier code did under the same flood). The
 malformed, future-step and foreign-run messages of items 1-2 are in test_ros_loop.py's
 test_malformed_messages..., the silent controller (item 7) in its controller-death test.
 """
@@ -329,10 +330,13 @@ def test_a_flood_of_stale_and_foreign_forces_is_rejected_and_counted_while_the_l
     almost nothing: its reliable writer's history ran over before DDS sent it); a dry run
     of the same loop that publishes nothing is the control. Asserted: the flood is
     rejected and counted, the paired driver's forces keep being taken, the state stays
-    sound. The fail-safe entries and accepted forces of both are printed, not asserted.
-    Reading forces from their bytes, an idle machine took 69-89 % of the control's real
-    forces under a 6 kHz flood (64-78 % before), but the fail-safe still went on about
-    twice in 3 s (control 0-1), so item 6 is not met; see docs/reliability.md."""
+    sound, and the fail-safe is never entered while the driver answered in time (its
+    /diagnostics ``longest_answer_gap_ms`` below rig_sim's ``driver_timeout_s`` over the
+    window; on a machine so loaded that the driver itself answers late, that assertion
+    cannot tell a flood from the load and is reported instead). With the default
+    placement (SCHED_FIFO rig_sim confined to one CPU, issue 18) an idle machine took all
+    of the control's real forces under a 6-11 kHz flood, with no fail-safe entry, in 5 of
+    5 runs; see docs/reliability.md."""
     from roller_rig_msgs.msg import DamperForce
 
     from rig_ros_common.ros_support import LOOP_QOS
@@ -351,6 +355,7 @@ def test_a_flood_of_stale_and_foreign_forces_is_rejected_and_counted_while_the_l
 
     def flood(run: int, dry: bool) -> dict:
         before = Watcher.values(watcher.latest_status("rig_sim: loop"))
+        first_report = len(watcher.diagnostics)
         sent = []
 
         def publish_flat_out() -> None:
@@ -369,12 +374,21 @@ def test_a_flood_of_stale_and_foreign_forces_is_rejected_and_counted_while_the_l
         seen = len(watcher.diagnostics)
         watcher.spin_until(lambda: len(watcher.diagnostics) > seen + 3, 30, "diagnostics")
         after = Watcher.values(watcher.latest_status("rig_sim: loop"))
+        driver_reports = len(_driver_gaps_ms(watcher.diagnostics[first_report:]))
+        watcher.spin_until(  # the driver's report that covers the end of the window
+            lambda: len(_driver_gaps_ms(watcher.diagnostics[first_report:])) > driver_reports,
+            30,
+            "the driver's next /diagnostics",
+        )
         keys = ("fail_safe_entries", "force_rejected_total", "force_accepted")
         since_start = ("longest_driver_silence_ms", "longest_answer_lag_steps")  # maxima
         return {
             "sent": sent[0],
             **{k: int(after[k]) - int(before[k]) for k in keys},
             **{k: float(after[k]) for k in since_start},
+            "driver_longest_answer_gap_ms": max(
+                _driver_gaps_ms(watcher.diagnostics[first_report:])
+            ),
         }
 
     try:
@@ -396,3 +410,19 @@ def test_a_flood_of_stale_and_foreign_forces_is_rejected_and_counted_while_the_l
     assert 0 < flooded["force_rejected_total"] <= flooded["sent"], flooded
     assert flooded["force_accepted"] > 0, (control, flooded)  # the paired driver still counts
     assert np.all(np.isfinite(positions)) and np.abs(positions).max() < 0.05
+    timeout_ms = 1e3 * loop.values["rig_sim"]["driver_timeout_s"]
+    for name, window in (("control", control), ("flood", flooded)):
+        if window["driver_longest_answer_gap_ms"] < timeout_ms:  # the driver was in time
+            assert window["fail_safe_entries"] == 0, (name, control, flooded)
+        else:
+            print(f"{name}: the driver itself answered late; fail-safe entries not judged")
+
+
+def _driver_gaps_ms(arrays) -> list[float]:
+    """The current_driver's ``longest_answer_gap_ms`` of each /diagnostics report."""
+    return [
+        float(Watcher.values(status)["longest_answer_gap_ms"])
+        for array in arrays
+        for status in array.status
+        if status.name.startswith("current_driver")
+    ]

@@ -198,6 +198,7 @@ def test_controller_death_drives_current_to_zero_and_driver_death_triggers_fail_
         peak = max(by_step.values())
         trip = max(k for k, current in by_step.items() if current > 0.99 * peak)  # last held
         # (the command reaches the driver some steps after the reading it answers)
+        print(f"watchdog: last command at step {killed_at}, held until step {trip} (2 ms)")
         assert killed_at - 5 <= trip <= killed_at + 300, (killed_at, trip)
         watcher.spin_until(
             lambda: watcher.forces[-1].answers_step_index > trip + 150,

@@ -73,3 +73,23 @@ def test_percentiles_cover_the_last_window_steps_and_maxima_the_whole_run():
         len(ring) == 100
         for ring in (schedule._lateness, schedule._durations, schedule._period_errors)
     )
+
+
+def test_a_fifo_rig_sim_without_cpu_affinity_confines_itself_to_one_cpu_and_leaves_the_rest():
+    """issue 18 item 3: the default asks for SCHED_FIFO 50, but never on every CPU (on 2
+    cores an unpinned FIFO rig_sim starved the driver's watchdog, 20 ms -> 300 ms)."""
+    from rig_sim.core.rig_station import PARAMETERS, stepping_placement
+
+    default = next(spec.default for spec in PARAMETERS if spec.name == "realtime_priority")
+    assert default == 50
+    placed = stepping_placement(50, "", [0, 1], nodes_in_process=1)
+    assert (placed.fifo, placed.confine_to) == (True, "1")
+    assert stepping_placement(50, "", [2, 5, 3], 1).confine_to == "5"
+    assert stepping_placement(50, "0", [0, 1], 1) == type(placed)(True, "", "")  # user's pin
+    for refused in (
+        stepping_placement(0, "", [0, 1], 1),  # switched off
+        stepping_placement(50, "", [0], 1),  # one CPU: nothing left for the peers
+        stepping_placement(50, "", [0, 1], 3),  # rig_bringup's one process
+    ):
+        assert not refused.fifo and not refused.confine_to and refused.note.startswith("normal")
+    assert stepping_placement(50, "0", [0, 1], 3).fifo  # pinned on purpose: as asked
