@@ -83,14 +83,19 @@ RING = (  # (in type, in topic, out type, out topic) of each hop after the origi
 
 
 def _relay_ring(
-    origin_args: list[str], executor: str, cpus=("", "", ""), timeout_s=600.0, cpu=None
+    origin_args: list[str],
+    executor: str,
+    cpus=("", "", ""),
+    timeout_s=600.0,
+    cpu=None,
+    fan_out: bool = False,
 ):
     """Run the origin (publishes /b/sensors, takes /b/force) and the two relays; its stdout.
     ``cpus``: the processes' CPU lists, in rig_sim, damper_ctrl, current_driver order;
     ``cpu``: a dict that receives each process's CPU seconds, under the node it stands for."""
     cpu = {} if cpu is None else cpu
     domain_id = reserve_domain_id(150, 200)
-    relay = [sys.executable, "-m", "bench.ros_relay"]
+    relay = [sys.executable, "-m", "bench.ros_relay", *(["--fan-out"] if fan_out else [])]
     relays: list[subprocess.Popen] = []
     try:
         env = _env(domain_id, executor)
@@ -128,12 +133,15 @@ def raw_floor(steps: int, executor: str = "lane", cpu=None) -> float:
     return float(match.group(1))
 
 
-def raw_realtime_floor(rate_hz: float, duration_s: float, priority: int, cpus) -> str:
+def raw_realtime_floor(
+    rate_hz: float, duration_s: float, priority: int, cpus, fan_out: bool = False
+) -> str:
     """Realtime's raw rclpy floor: the relay ring's origin paced like rig_sim's stepping
-    thread (same schedule, scheduling and pinning), publishing prebuilt messages."""
+    thread (same schedule, scheduling and pinning), publishing prebuilt messages
+    (``fan_out``: with the loop's six deliveries per step, bench/ros_relay.py)."""
     steps = int(duration_s * rate_hz)
     args = ["--origin", str(steps), "--rate-hz", str(rate_hz), "--priority", str(priority)]
-    out = _relay_ring(args, "lane", cpus, timeout_s=duration_s * 3 + 120)
+    out = _relay_ring(args, "lane", cpus, timeout_s=duration_s * 3 + 120, fan_out=fan_out)
     line = next((ln for ln in out.splitlines() if ln.startswith("realtime:")), None)
     if line is None:
         raise RuntimeError(f"raw realtime floor failed: {out[-2000:]}")
@@ -267,13 +275,27 @@ def miss_ratio(ours: int, ring: int) -> float:
 
 
 def _realtime_rows(
-    rate_hz: int, how: str, duration_s: float, line: str, ring: str, floor: str, target: str
+    rate_hz: int,
+    how: str,
+    duration_s: float,
+    line: str,
+    ring: str,
+    floor: str,
+    target: str,
+    fan_out_ring: str = "",
 ):
     (misses, pct, errors, publish), (r_misses, r_pct, r_errors, r_publish), floor_counts = map(
         _step_counts, (line, ring, floor)
     )
     ratio = miss_ratio(misses, r_misses)
     publish_ratio = float(publish) / float(r_publish)
+    fan_out = ""
+    if fan_out_ring:
+        f_misses, _pct, _errors, f_publish = _step_counts(fan_out_ring)
+        fan_out = (
+            f"; ring with the loop's six deliveries per step {f_publish} (ratio "
+            f"{float(publish) / float(f_publish):.1f}), {f_misses} misses"
+        )
     return [
         (
             f"ROS real time {rate_hz} Hz{how}, {duration_s:.0f} s: deadline misses",
@@ -286,7 +308,7 @@ def _realtime_rows(
             f"ROS real time {rate_hz} Hz{how}: step+publish p99 [ms]",
             publish,
             f"raw ring {r_publish}: ratio {publish_ratio:.1f}"
-            f"{', target <= 2' if target else ''}; period error p50 / p99 / max "
+            f"{', target <= 2' if target else ''}{fan_out}; period error p50 / p99 / max "
             f"{' / '.join(errors)} (ring {' / '.join(r_errors)})",
         ),
     ]
@@ -361,6 +383,9 @@ def measure(
             period = 1.0 / rate_hz
             floor_line = pacing_floor(rate_hz, duration_s, priority, cpus[0])
             ring_line = raw_realtime_floor(rate_hz, duration_s, priority, cpus)
+            fan_out_line = ""
+            if target and rate_hz == 1000:  # the default at 1 kHz: where the gap is judged
+                fan_out_line = raw_realtime_floor(rate_hz, duration_s, priority, cpus, True)
             peer_cpus = {"damper_ctrl": cpus[1], "current_driver": cpus[2]}
             line = run_loop(
                 {
@@ -379,10 +404,13 @@ def measure(
             )
             print(
                 f"  ({rate_hz} Hz{how}: {line})\n  (raw ring: {ring_line})\n"
-                f"  (pacing floor: {floor_line})",
+                f"  (pacing floor: {floor_line})"
+                + (f"\n  (ring, six deliveries: {fan_out_line})" if fan_out_line else ""),
                 flush=True,
             )
-            rows += _realtime_rows(rate_hz, how, duration_s, line, ring_line, floor_line, target)
+            rows += _realtime_rows(
+                rate_hz, how, duration_s, line, ring_line, floor_line, target, fan_out_line
+            )
     return rows
 
 

@@ -9,7 +9,10 @@ executor; the origin starts the ring and stops after N round trips, printing the
 With ``--rate-hz`` the origin instead publishes N messages paced like rig_sim's realtime
 stepping thread (same RealtimeSchedule, switch interval, scheduling) and prints the same
 ``realtime:`` line: the raw rclpy floor of realtime mode. ``--cpus`` pins the relay's
-process as the nodes' ``cpu_affinity`` does.
+process as the nodes' ``cpu_affinity`` does. ``--fan-out`` adds the loop's other
+deliveries per step (issue 18): the origin also publishes ``/b/clock`` after each
+message, every relay takes it, and the DamperCurrent relay (the driver's place) also
+takes the origin's RigSensors, so each step makes the loop's six deliveries, not three.
 """
 
 from __future__ import annotations
@@ -45,9 +48,28 @@ def _sample(type_name: str):
     return out
 
 
-def _start_paced(node, publisher, outgoing, args, finished) -> None:
+CLOCK_TOPIC = "/b/clock"
+
+
+def _fan_out(node, args):
+    """(--fan-out) The loop's extra readers: /b/clock everywhere, the sensors at the
+    driver's relay; returns the origin's clock publisher (else None)."""
+    from rosgraph_msgs.msg import Clock
+
+    if not args.fan_out:
+        return None
+    node.create_subscription(Clock, CLOCK_TOPIC, lambda _msg: None, ros.CLOCK_QOS)
+    if args.in_type == "DamperCurrent":
+        node.create_subscription(rig_msgs.RigSensors, "/b/sensors", lambda _m: None, ros.LOOP_QOS)
+    return node.create_publisher(Clock, CLOCK_TOPIC, ros.CLOCK_QOS) if args.origin else None
+
+
+def _start_paced(node, publisher, outgoing, args, finished, clock_publisher=None) -> None:
     """Once the ring is matched: a stepping thread as rig_sim's realtime loop, publishing."""
-    if getattr(node, "paced", None) or publisher.get_subscription_count() < 1:
+    readers = 2 if clock_publisher else 1  # (--fan-out: the driver's relay reads it too)
+    if getattr(node, "paced", None) or publisher.get_subscription_count() < readers:
+        return
+    if clock_publisher and clock_publisher.get_subscription_count() < 2:
         return
     if node.count_publishers(args.in_topic) < 1:
         return
@@ -61,10 +83,13 @@ def _start_paced(node, publisher, outgoing, args, finished) -> None:
         realtime_scheduling(args.priority)
         schedule = RealtimeSchedule(1.0 / args.rate_hz, time.monotonic())
         publisher.publish(outgoing)
+        clock = clock_publisher.msg_type() if clock_publisher else None
         while schedule.steps < args.origin:
             schedule.sleep_until_due()
             started = time.monotonic()
             publisher.publish(outgoing)
+            if clock is not None:
+                clock_publisher.publish(clock)
             schedule.record(started, time.monotonic())
         print(schedule.summary(args.rate_hz), flush=True)
         finished.set_result(0)
@@ -83,6 +108,7 @@ def main() -> int:
     parser.add_argument("--rate-hz", type=float, default=0.0, help="origin: paced, not a ring")
     parser.add_argument("--priority", type=int, default=0, help="paced: SCHED_FIFO priority")
     parser.add_argument("--cpus", default="", help="pin the process (taskset list syntax)")
+    parser.add_argument("--fan-out", action="store_true", help="the loop's six deliveries")
     args = parser.parse_args()
     ros.default_to_localhost()
     ros.init_ros()  # as the nodes: SIGTERM ends the spin between callbacks
@@ -114,8 +140,12 @@ def main() -> int:
         publisher.publish(outgoing)
 
     node.create_subscription(getattr(rig_msgs, args.in_type), args.in_topic, relay, ros.LOOP_QOS)
+    clock_publisher = _fan_out(node, args)
     if args.origin and args.rate_hz:
-        node.create_timer(0.5, lambda: _start_paced(node, publisher, outgoing, args, finished))
+        node.create_timer(
+            0.5,
+            lambda: _start_paced(node, publisher, outgoing, args, finished, clock_publisher),
+        )
     elif args.origin:
 
         def kick() -> None:
