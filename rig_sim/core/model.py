@@ -427,9 +427,11 @@ class LateralModel:
         return A
 
     def state_matrices(self, speeds_mps: Sequence[float]) -> np.ndarray:
-        """:meth:`state_matrix` at each speed, stacked (n_speeds, n_state, n_state), the
-        same numbers built at once: only the creep damping depends on V, and each of its
-        entries is one term c/V, so C_creep(V) = C_creep(1 m/s)/V exactly."""
+        """:meth:`state_matrix` at each speed, stacked (n_speeds, n_state, n_state), built
+        at once: only the creep damping depends on V, as C_creep(1 m/s)/V. With one
+        contact per wheelset each entry of it is a single term c/V, so the matrices equal
+        state_matrix's bit for bit (every shipped vehicle; test_physics_stability);
+        otherwise they agree to rounding."""
         speeds = np.array([_check_speed(V) for V in speeds_mps])
         n = self.n_dof
         stack = np.repeat(self.state_matrix(speeds[0])[None], len(speeds), axis=0)
