@@ -442,22 +442,9 @@ def _damper_state(loops: Sequence[DirectLoop]) -> DamperSideState:
     )
 
 
-@njit(cache=True)
-def _distance_track(d0: float, step: float, out: np.ndarray) -> float:
-    """out[k] = roller distance before step k, accumulated one step at a time as the
-    simulator does it (so the same bits); returns the distance after the last step."""
-    d = d0
-    for k in range(out.size):
-        out[k] = d
-        d += step
-    return d
-
-
 def _distances(sim, n_steps: int) -> np.ndarray:
     """Roller distance before each of the next ``n_steps`` steps."""
-    dist = np.empty(n_steps)
-    _distance_track(sim.distance_m, sim.speed_mps * sim.control_period_s, dist)
-    return dist
+    return sim.upcoming_distances(n_steps)
 
 
 def fused_runs(loops: Sequence[DirectLoop], n_steps: int, record_every: int = 1,
@@ -615,8 +602,7 @@ def _write_back(loop: DirectLoop, r: int, state: DamperSideState, done: int, xa,
     live.augmented_state[:] = xa
     live.held_force_n[:] = force
     live.held_generalised_force[:] = g_hold
-    distance = _distance_track(sim.distance_m, sim.speed_mps * sim.control_period_s,
-                               np.empty(done))  # fmt: skip
+    distance = sim.upcoming_distances(done + 1)[-1]  # after the last of ``done`` steps
     sim.resume_after(done, distance, u_now)
     if done:
         s1, s2 = loop.controller.controller.estimator.filter_state()

@@ -134,6 +134,8 @@ class RunOperators(NamedTuple):
 
 
 _INTEGRATORS = ("exponential", "etd2", "rk4")
+# steps whose RK4 excitation inputs one excitation call computes ahead (_rk4_excitation)
+EXCITATION_CHUNK_STEPS = 200
 _RK4_LIMIT = 2.5  # |lambda|·h bound inside the RK4 stability region (real-axis limit 2.785)
 
 
@@ -238,6 +240,7 @@ class RigSimulator:
         self.distance_m = 0.0
         self._alloc_buffers()
         self._speed_cache: dict[float, dict] = {}
+        self._excitation_chunk: tuple | None = None  # (first step, mats, distances, inputs)
         self._speed = 0.0
         self.speed_mps = speed_mps
         self._u_now = self._excitation_at(np.zeros(1))[0]  # (3nw,) at current distance
@@ -362,6 +365,31 @@ class RigSimulator:
     def _excitation_at(self, tau_s: np.ndarray) -> np.ndarray:
         """u = [y_r, y_r', theta] per wheelset at times tau after the current instant: (k, 3nw)."""
         return self.excitation_inputs(np.array([self.distance_m]), tau_s)[0]
+
+    def upcoming_distances(self, n_steps: int) -> np.ndarray:
+        """Roller distance before each of the next ``n_steps`` steps, accumulated one step
+        at a time as :meth:`step` does (``np.add.accumulate`` adds in order: the same bits)."""
+        increments = np.full(max(n_steps, 1), self._speed * self.control_period_s)
+        increments[0] = self.distance_m
+        return np.add.accumulate(increments)[:n_steps]
+
+    def _rk4_excitation(self, tau_s: np.ndarray) -> np.ndarray:
+        """This period's inputs u(tau) (:meth:`_excitation_at`), from a chunk of the next
+        EXCITATION_CHUNK_STEPS periods' inputs computed in one excitation call, as the
+        ensemble does (the same values: the call is element-wise). Evaluating the
+        excitation for 9 instants in Python took ~15 % of a realtime step (py-spy, issue
+        18). The chunk is rebuilt when the run leaves it: another speed (its matrices and
+        tau), a distance it did not predict (a reset, resume_after)."""
+        chunk = self._excitation_chunk
+        if chunk is not None:
+            first, mats, distances, inputs = chunk
+            i = self.step_index - first
+            if mats is self._mats and 0 <= i < len(distances) and distances[i] == self.distance_m:
+                return inputs[i]
+        distances = self.upcoming_distances(EXCITATION_CHUNK_STEPS)
+        inputs = self.excitation_inputs(distances, tau_s)
+        self._excitation_chunk = (self.step_index, self._mats, distances, inputs)
+        return inputs[0]
 
     def excitation_identity(self) -> tuple:
         """What :meth:`excitation_inputs` depends on besides its arguments (the excitation
@@ -531,7 +559,7 @@ class RigSimulator:
                 x[:] = xt
         else:  # rk4: one compiled call for the whole control period
             if self._exc_active:
-                U = self._excitation_at(np.arange(2 * S + 1) * (0.5 * h))
+                U = self._rk4_excitation(np.arange(2 * S + 1) * (0.5 * h))
             else:
                 U = self._u_zero
             ap, ai, av = mats["Aa_csr"]

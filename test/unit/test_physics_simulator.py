@@ -326,3 +326,31 @@ def test_state_distance_integrates_the_roller_speed_through_a_speed_change():
     assert state.step_index == 300
     assert state.distance_m == pytest.approx(200 * 50.0e-3 + 100 * 80.0e-3, rel=1e-12)
     assert state.distance_m == sim.distance_m  # the distance the excitation is read at
+
+
+def test_excitation_chunks_give_the_inputs_of_one_period_at_a_time(monkeypatch):
+    """The RK4 step takes its excitation inputs from a chunk of the next periods' inputs
+    computed in one call (issue 18). Against a chunk of one period (each period's inputs
+    computed alone, as before): the same states bit for bit, across a speed change in
+    the middle of a chunk and past the chunks' ends."""
+    from rig_sim.core import simulator as simulator_module
+    from rig_sim.core.excitation import make_excitation
+
+    def run(chunk_steps: int) -> np.ndarray:
+        monkeypatch.setattr(simulator_module, "EXCITATION_CHUNK_STEPS", chunk_steps)
+        excitation = make_excitation(
+            {"type": "sinusoidal", "lateral_amplitude_m": 0.002, "wavelength_m": 12.0}
+        )
+        sim = RigSimulator(load_vehicle("high_speed_train"), speed_mps=60.0, excitation=excitation)
+        rng = np.random.default_rng(3)
+        states = []
+        for k in range(450):
+            if k == 130:
+                sim.speed_mps = 75.0  # inside the first 200-step chunk
+            sim.step(rng.normal(0, 300.0, 4))
+            states.append(sim.state_vector.copy())
+        return np.array(states)
+
+    chunked, one_by_one = run(200), run(1)
+    assert np.abs(chunked).max() > 0  # the excitation moves the vehicle
+    assert np.array_equal(chunked, one_by_one)
