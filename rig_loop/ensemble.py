@@ -442,11 +442,6 @@ def _damper_state(loops: Sequence[DirectLoop]) -> DamperSideState:
     )
 
 
-def _distances(sim, n_steps: int) -> np.ndarray:
-    """Roller distance before each of the next ``n_steps`` steps."""
-    return sim.upcoming_distances(n_steps)
-
-
 def fused_runs(loops: Sequence[DirectLoop], n_steps: int, record_every: int = 1,
                chunk_steps: int = 2000) -> list[RunResult]:  # fmt: skip
     """Advance freshly built :class:`DirectLoop` s by ``n_steps`` each, batched.
@@ -541,8 +536,8 @@ def _fused_batch(loops: Sequence[DirectLoop], n_steps: int, record_every: int,
             return (rig.augmented_state[:, r], rig.held_force_n[:, r],
                     rig.held_generalised_force[:, r], rig.excitation_now[:, r])  # fmt: skip
 
-    dists = [_distances(sim, n_steps) for sim in sims] if exc else None
-    tau = np.arange(2 * S + 1) * (0.5 * h)
+    dists = [sim.upcoming_distances(n_steps) for sim in sims] if exc else None
+    tau = sims[0].rk4_input_times()  # the batch shares its layout: the same substeps
     t0 = time.perf_counter()
     for k0 in range(0, n_steps, chunk_steps):
         steps = min(chunk_steps, n_steps - k0)

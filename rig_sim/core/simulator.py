@@ -346,6 +346,7 @@ class RigSimulator:
             "Wz_csr": kernels.to_csr(Wz),
             "Sacc": np.ascontiguousarray(n_rows @ Aa[n : 2 * n]),
             "rk4_weights": np.array([h / 6.0, h / 3.0, h / 3.0, h / 6.0]),
+            "rk4_input_times": np.arange(2 * S + 1) * (0.5 * h),  # u at every RK4 stage
             "rho_h": rho * h,
             "substeps": S,
             "A": A,
@@ -365,6 +366,12 @@ class RigSimulator:
     def _excitation_at(self, tau_s: np.ndarray) -> np.ndarray:
         """u = [y_r, y_r', theta] per wheelset at times tau after the current instant: (k, 3nw)."""
         return self.excitation_inputs(np.array([self.distance_m]), tau_s)[0]
+
+    def rk4_input_times(self) -> np.ndarray:
+        """Times after the start of a period [s] at which one RK4 period reads the roller
+        inputs (every half substep, at the current speed's substeps): the ``tau`` of
+        :meth:`excitation_inputs` for the ensemble's batched runs and for :meth:`step`."""
+        return self._mats["rk4_input_times"]
 
     def upcoming_distances(self, n_steps: int) -> np.ndarray:
         """Roller distance before each of the next ``n_steps`` steps, accumulated one step
@@ -558,10 +565,8 @@ class RigSimulator:
                     xt += dexc[k]
                 x[:] = xt
         else:  # rk4: one compiled call for the whole control period
-            if self._exc_active:
-                U = self._rk4_excitation(np.arange(2 * S + 1) * (0.5 * h))
-            else:
-                U = self._u_zero
+            exc_on = self._exc_active
+            U = self._rk4_excitation(mats["rk4_input_times"]) if exc_on else self._u_zero
             ap, ai, av = mats["Aa_csr"]
             zp, zi, zv = mats["Wz_csr"]
             ss = kernels.rk4_period(
