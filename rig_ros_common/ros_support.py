@@ -5,6 +5,7 @@ array conversion, and the executor. No physics here.
 from __future__ import annotations
 
 import array
+import time
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from struct import error as struct_error
@@ -33,6 +34,7 @@ from rig_common.config_errors import report as report_config_error
 from rig_common.parameter_spec import ParamSpec, parse_cpu_list
 from rig_common.resources import config_dir
 from rig_common.stop_signals import STOP_SIGNALS
+from rig_ros_common.hop_timing import hop_probe
 from rig_ros_common.recording import damper_force_of_cdr
 
 # Loop topics (sensors, commands, forces): reliable, so lock-step never loses a step;
@@ -308,6 +310,7 @@ class SubscriptionLane:
         wait_set = None
         handles: list = []
         events: list = []
+        probe = hop_probe("+".join(node.get_name() for node in self.nodes))
         try:
             while not self._stop and context.ok():
                 current = self._subscriptions()
@@ -323,7 +326,14 @@ class SubscriptionLane:
                             len(subs), 1, 0, 0, 0, len(events), context.handle
                         )
                     handles = [
-                        (sub.handle, sub.msg_type, sub.raw, sub.callback, _with_info(sub))
+                        (
+                            sub.handle,
+                            sub.msg_type,
+                            sub.raw,
+                            sub.callback,
+                            _with_info(sub),
+                            sub.topic_name,
+                        )
                         for sub in subs
                     ]
                 wait_set.clear_entities()
@@ -339,11 +349,13 @@ class SubscriptionLane:
                 pending = [entry for entry in handles if entry[0].pointer in ready]
                 while pending:  # one message per subscription per round, oldest first
                     for entry in tuple(pending):
-                        handle, msg_type, raw, callback, with_info = entry
+                        handle, msg_type, raw, callback, with_info, _topic = entry
                         with handle:
                             taken = handle.take_message(msg_type, raw)
                         if taken is None:
                             pending.remove(entry)
+                        elif probe is not None:
+                            self._timed_call(probe, entry, taken)
                         elif with_info:
                             callback(*taken)
                         else:
@@ -358,6 +370,20 @@ class SubscriptionLane:
                 self.error = error
                 if self.on_error is not None:
                     self.on_error(error)
+        finally:
+            if probe is not None:
+                probe.write()
+
+    @staticmethod
+    def _timed_call(probe, entry, taken) -> None:
+        """A callback with the hop probe's stamps (RIG_HOP_TIMING, bench only)."""
+        _handle, _type, _raw, callback, with_info, topic = entry
+        taken_ns = time.time_ns()
+        if with_info:
+            callback(*taken)
+        else:
+            callback(taken[0])
+        probe.record(topic, taken[1], taken_ns, time.time_ns())
 
 
 def _run_to_end(coroutine) -> None:

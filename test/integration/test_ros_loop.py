@@ -15,6 +15,7 @@ from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 
+from rig_ros_common import hop_timing  # noqa: E402
 from test.ros_peers.loop import (  # noqa: E402
     STARTUP_CEILING_S,
     LoopProcesses,
@@ -38,9 +39,15 @@ def _thread_cpus(pid: int) -> set[frozenset[int]]:
 @pytest.mark.parametrize("executor", ["lane", "rclpy"])
 def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, watcher, executor):
     """Bit for bit, on the default subscription lane and on rclpy's own executor
-    (RIG_EXECUTOR, rig_ros_common.ros_support.spin_nodes)."""
+    (RIG_EXECUTOR, rig_ros_common.ros_support.spin_nodes). The lane run also carries the
+    bench's hop probe (RIG_HOP_TIMING): it must not change a bit, and it must time every
+    hop on one clock."""
     n_steps = 300
+    hops = tmp_path / "hops"
+    hops.mkdir()
     ros_env = {**ros_env, "RIG_EXECUTOR": executor}
+    if executor == "lane":
+        ros_env[hop_timing.ENV] = str(hops)
     first_cpu, last_cpu = min(os.sched_getaffinity(0)), max(os.sched_getaffinity(0))
     loop = LoopProcesses(
         tmp_path,
@@ -83,6 +90,25 @@ def test_lockstep_processes_reproduce_direct_mode_exactly(tmp_path, ros_env, wat
     direct = direct_positions(loop.values, n_steps)
     assert np.abs(ros_positions[-1]).max() > 1e-4, "the disturbance should still be visible"
     np.testing.assert_array_equal(ros_positions, direct)  # tolerance: zero, bit for bit
+    if executor == "lane":
+        _check_hop_probes(hop_timing.read_probes(hops), n_steps)
+
+
+def _check_hop_probes(probes: dict, n_steps: int) -> None:
+    """Each node timed the loop input it answers, every step of it, on one clock: the
+    sample's timestamps and the lane's agree to well under the loop's round trip."""
+    inputs = {
+        "rig_sim": "/rig/damper_force",
+        "damper_ctrl": "/rig/sensors",
+        "current_driver": "/rig/damper_current_cmd",
+    }
+    assert set(probes) == set(inputs), probes.keys()
+    for node, topic in inputs.items():
+        summary = probes[node][topic]
+        assert summary["count"] >= n_steps, (node, summary)
+        assert 0 < summary["delivery"]["p50_us"] < 100_000, (node, summary)
+        assert summary["wait"]["min_us"] >= 0, (node, summary)
+        assert summary["callback"]["min_us"] >= 0, (node, summary)
 
 
 def _set(node, service: str, name: str, value) -> tuple[bool, str]:
