@@ -21,13 +21,22 @@
    time), with the ratios to the ring and their targets (issue 18, item 3). Both rates
    with the defaults (SCHED_FIFO 50, rig_sim confined to one CPU), then 1 kHz as a
    machine without the FIFO privilege runs: normal scheduling unpinned, and rig_sim on
-   one CPU with damper_ctrl and current_driver on another.
+   one CPU with damper_ctrl and current_driver on another. At 1 kHz default two ring
+   variants run beside it (bench/ros_relay.py): with the loop's six deliveries per step
+   (``--fan-out``), and with rig_sim's physics and message sizes too (``--like-loop``):
+   what is left between the latter and the loop is our nodes' own structure.
+3. Per hop (issue 18, item 4): one lock-step and one 1 kHz default run of the loop and of
+   the ring, with the subscription lane's hop probe (rig_ros_common/hop_timing.py): for
+   the input each node answers, publish → reception (delivery), reception → take (wait)
+   and take → return (callback, with the node's own publish), p50 and p99, beside the
+   relay in its place.
 Every participant uses its own ROS_DOMAIN_ID and loopback-only discovery.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import resource
@@ -40,6 +49,7 @@ from rig_common.resources import config_dir
 from rig_loop.composition import node_parameters
 from rig_ros.bringup import write_parameter_file
 from rig_ros.ros_domains import release_domain_id, reserve_domain_id
+from rig_ros_common import hop_timing
 
 NODES = ("rig_sim", "damper_ctrl", "current_driver")
 
@@ -88,14 +98,15 @@ def _relay_ring(
     cpus=("", "", ""),
     timeout_s=600.0,
     cpu=None,
-    fan_out: bool = False,
+    variant: tuple[str, ...] = (),
 ):
     """Run the origin (publishes /b/sensors, takes /b/force) and the two relays; its stdout.
     ``cpus``: the processes' CPU lists, in rig_sim, damper_ctrl, current_driver order;
-    ``cpu``: a dict that receives each process's CPU seconds, under the node it stands for."""
+    ``cpu``: a dict that receives each process's CPU seconds, under the node it stands for;
+    ``variant``: bench/ros_relay.py's options (``--fan-out``, ``--like-loop``)."""
     cpu = {} if cpu is None else cpu
     domain_id = reserve_domain_id(150, 200)
-    relay = [sys.executable, "-m", "bench.ros_relay", *(["--fan-out"] if fan_out else [])]
+    relay = [sys.executable, "-m", "bench.ros_relay", *variant]
     relays: list[subprocess.Popen] = []
     try:
         env = _env(domain_id, executor)
@@ -134,14 +145,15 @@ def raw_floor(steps: int, executor: str = "lane", cpu=None) -> float:
 
 
 def raw_realtime_floor(
-    rate_hz: float, duration_s: float, priority: int, cpus, fan_out: bool = False
+    rate_hz: float, duration_s: float, priority: int, cpus, variant: tuple[str, ...] = ()
 ) -> str:
     """Realtime's raw rclpy floor: the relay ring's origin paced like rig_sim's stepping
     thread (same schedule, scheduling and pinning), publishing prebuilt messages
-    (``fan_out``: with the loop's six deliveries per step, bench/ros_relay.py)."""
+    (``variant`` ``("--fan-out",)``: with the loop's six deliveries per step; with
+    ``"--like-loop"`` too: and rig_sim's work and message sizes, bench/ros_relay.py)."""
     steps = int(duration_s * rate_hz)
     args = ["--origin", str(steps), "--rate-hz", str(rate_hz), "--priority", str(priority)]
-    out = _relay_ring(args, "lane", cpus, timeout_s=duration_s * 3 + 120, fan_out=fan_out)
+    out = _relay_ring(args, "lane", cpus, timeout_s=duration_s * 3 + 120, variant=variant)
     line = next((ln for ln in out.splitlines() if ln.startswith("realtime:")), None)
     if line is None:
         raise RuntimeError(f"raw realtime floor failed: {out[-2000:]}")
@@ -255,6 +267,60 @@ def _cpu_per_step_row(
     )
 
 
+FAN_OUT, LIKE_LOOP = ("--fan-out",), ("--fan-out", "--like-loop")
+HOP_INPUTS = {  # node: (the input it answers, ours under /rig, the relay's in its place)
+    "rig_sim": ("/rig/damper_force", "/b/force"),
+    "damper_ctrl": ("/rig/sensors", "/b/sensors"),
+    "current_driver": ("/rig/damper_current_cmd", "/b/cmd"),
+}
+RELAY_PLACE = {
+    "relay_b_sensors": "rig_sim",
+    "relay_b_cmd": "damper_ctrl",
+    "relay_b_force": "current_driver",
+}
+
+
+@contextlib.contextmanager
+def probing_hops(directory: Path):
+    """Processes started inside run with the lane's hop probe writing to ``directory``."""
+    os.environ[hop_timing.ENV] = str(directory)
+    try:
+        yield directory
+    finally:
+        del os.environ[hop_timing.ENV]
+
+
+def _stages(summary: dict, statistic: str) -> str:
+    return " / ".join(f"{summary[stage][statistic]:.0f}" for stage in hop_timing.STAGES)
+
+
+def hop_rows(label: str, ours_dir: Path, ring_dir: Path) -> list[tuple[str, str, str]]:
+    """Per hop into each node (issue 18, item 4): p50 of delivery / wait / callback of
+    the input it answers, ours beside the relay in its place (bench/ros_relay.py, same run
+    set-up), with the p99s and the other topics the node takes per step."""
+    ours = hop_timing.read_probes(ours_dir)
+    ring = {RELAY_PLACE[name]: topics for name, topics in hop_timing.read_probes(ring_dir).items()}
+    rows = []
+    for node, (topic, relay_topic) in HOP_INPUTS.items():
+        mine, relay = ours[node][topic], ring[node][relay_topic]
+        others = ", ".join(
+            f"{other} x{summary['count'] / mine['count']:.1f} "
+            f"(callback {summary['callback']['p50_us']:.0f})"
+            for other, summary in ours[node].items()
+            if other != topic
+        )
+        rows.append(
+            (
+                f"{label}: hop into {node} ({topic}) p50 delivery / wait / callback [us]",
+                _stages(mine, "p50_us"),
+                f"relay in its place {_stages(relay, 'p50_us')}; p99 {_stages(mine, 'p99_us')} "
+                f"(relay {_stages(relay, 'p99_us')})"
+                + (f"; {node} also takes per message: {others}" if others else ""),
+            )
+        )
+    return rows
+
+
 def _median(values: list[float]) -> float:
     ordered = sorted(values)
     return ordered[len(ordered) // 2]
@@ -274,6 +340,12 @@ def miss_ratio(ours: int, ring: int) -> float:
     return max(ours, 1) / max(ring, 1)
 
 
+RING_VARIANTS = {  # bench/ros_relay.py options: what the ring then carries and does
+    FAN_OUT: "ring with the loop's six deliveries per step",
+    LIKE_LOOP: "with rig_sim's physics and message sizes too",
+}
+
+
 def _realtime_rows(
     rate_hz: int,
     how: str,
@@ -282,19 +354,21 @@ def _realtime_rows(
     ring: str,
     floor: str,
     target: str,
-    fan_out_ring: str = "",
+    variant_rings: dict[tuple[str, ...], str] | None = None,
 ):
+    """The misses row and the step+publish row of one real-time configuration
+    (``variant_rings``: timing lines of the ring variants run beside it, RING_VARIANTS)."""
     (misses, pct, errors, publish), (r_misses, r_pct, r_errors, r_publish), floor_counts = map(
         _step_counts, (line, ring, floor)
     )
     ratio = miss_ratio(misses, r_misses)
     publish_ratio = float(publish) / float(r_publish)
-    fan_out = ""
-    if fan_out_ring:
-        f_misses, _pct, _errors, f_publish = _step_counts(fan_out_ring)
-        fan_out = (
-            f"; ring with the loop's six deliveries per step {f_publish} (ratio "
-            f"{float(publish) / float(f_publish):.1f}), {f_misses} misses"
+    variants = ""
+    for variant, variant_line in (variant_rings or {}).items():
+        v_misses, _pct, _errors, v_publish = _step_counts(variant_line)
+        variants += (
+            f"; {RING_VARIANTS[variant]} {v_publish} (ratio "
+            f"{float(publish) / float(v_publish):.2f}), {v_misses} misses"
         )
     return [
         (
@@ -308,7 +382,7 @@ def _realtime_rows(
             f"ROS real time {rate_hz} Hz{how}: step+publish p99 [ms]",
             publish,
             f"raw ring {r_publish}: ratio {publish_ratio:.1f}"
-            f"{', target <= 2' if target else ''}{fan_out}; period error p50 / p99 / max "
+            f"{', target <= 2' if target else ''}{variants}; period error p50 / p99 / max "
             f"{' / '.join(errors)} (ring {' / '.join(r_errors)})",
         ),
     ]
@@ -378,40 +452,59 @@ def measure(
         ),
         _cpu_per_step_row(steps, short, our_cpu, floor_cpu, our_short, floor_short),
     ]
+    with tempfile.TemporaryDirectory() as ours_dir, tempfile.TemporaryDirectory() as ring_dir:
+        with probing_hops(Path(ring_dir)):
+            raw_floor(steps)
+        with probing_hops(Path(ours_dir)):
+            _lockstep_rate(steps, "lane")
+        rows += hop_rows("ROS lock-step", Path(ours_dir), Path(ring_dir))
     if realtime:
         for rate_hz, rig_overrides, (priority, cpus), how, target in realtime_configurations():
-            period = 1.0 / rate_hz
             floor_line = pacing_floor(rate_hz, duration_s, priority, cpus[0])
             ring_line = raw_realtime_floor(rate_hz, duration_s, priority, cpus)
-            fan_out_line = ""
+            variant_rings = {}
             if target and rate_hz == 1000:  # the default at 1 kHz: where the gap is judged
-                fan_out_line = raw_realtime_floor(rate_hz, duration_s, priority, cpus, True)
-            peer_cpus = {"damper_ctrl": cpus[1], "current_driver": cpus[2]}
-            line = run_loop(
-                {
-                    "rig_sim": {
-                        "mode": "realtime",
-                        "control_period_s": period,
-                        "max_steps": int(duration_s * rate_hz),
-                        **rig_overrides,
-                    },
-                    **{
-                        node: {"control_period_s": period} | ({"cpu_affinity": cpu} if cpu else {})
-                        for node, cpu in peer_cpus.items()
-                    },
-                },
-                timeout_s=duration_s * 3 + 120,
-            )
+                variant_rings = {
+                    variant: raw_realtime_floor(rate_hz, duration_s, priority, cpus, variant)
+                    for variant in RING_VARIANTS
+                }
+            line = _realtime_loop(rate_hz, duration_s, rig_overrides, cpus)
             print(
                 f"  ({rate_hz} Hz{how}: {line})\n  (raw ring: {ring_line})\n"
                 f"  (pacing floor: {floor_line})"
-                + (f"\n  (ring, six deliveries: {fan_out_line})" if fan_out_line else ""),
+                + "".join(f"\n  ({RING_VARIANTS[v]}: {ln})" for v, ln in variant_rings.items()),
                 flush=True,
             )
             rows += _realtime_rows(
-                rate_hz, how, duration_s, line, ring_line, floor_line, target, fan_out_line
+                rate_hz, how, duration_s, line, ring_line, floor_line, target, variant_rings
             )
+            if target and rate_hz == 1000:
+                rows += _realtime_hop_rows(rate_hz, duration_s / 3, rig_overrides, priority, cpus)
     return rows
+
+
+def _realtime_loop(rate_hz: int, duration_s: float, rig_overrides: dict, cpus) -> str:
+    """rig_sim's timing line of a real-time run of the three nodes (``cpus``: rig_sim's,
+    damper_ctrl's, current_driver's CPU lists; rig_sim's goes in ``rig_overrides``)."""
+    period = 1.0 / rate_hz
+    peer_cpus = {"damper_ctrl": cpus[1], "current_driver": cpus[2]}
+    rig = {"mode": "realtime", "control_period_s": period, "max_steps": int(duration_s * rate_hz)}
+    peers = {
+        node: {"control_period_s": period} | ({"cpu_affinity": cpu} if cpu else {})
+        for node, cpu in peer_cpus.items()
+    }
+    return run_loop({"rig_sim": rig | rig_overrides, **peers}, timeout_s=duration_s * 3 + 120)
+
+
+def _realtime_hop_rows(rate_hz, duration_s, rig_overrides, priority, cpus) -> list:
+    """The hop rows of a real-time configuration: one probed ring and loop run each."""
+    with tempfile.TemporaryDirectory() as ours_dir, tempfile.TemporaryDirectory() as ring_dir:
+        with probing_hops(Path(ring_dir)):
+            raw_realtime_floor(rate_hz, duration_s, priority, cpus)
+        with probing_hops(Path(ours_dir)):
+            _realtime_loop(rate_hz, duration_s, rig_overrides, cpus)
+        label = f"ROS real time {rate_hz} Hz, default, {duration_s:.0f} s"
+        return hop_rows(label, Path(ours_dir), Path(ring_dir))
 
 
 def main(argv: list[str] | None = None) -> int:
