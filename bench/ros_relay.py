@@ -13,11 +13,17 @@ process as the nodes' ``cpu_affinity`` does. ``--fan-out`` adds the loop's other
 deliveries per step (issue 18): the origin also publishes ``/b/clock`` after each
 message, every relay takes it, and the DamperCurrent relay (the driver's place) also
 takes the origin's RigSensors, so each step makes the loop's six deliveries, not three.
+``--like-loop`` (with ``--fan-out``) also gives the origin rig_sim's work and message
+sizes: each step ticks a real rig station (rig_loop.composition.build_rig, the default
+parameters) under a lock and sends its reading with the names rig_sim sends, and the
+force callback reads the force from its CDR bytes under the same lock, as rig_sim does.
+What then remains between this ring and the loop is our nodes' own structure.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import sys
 import threading
@@ -49,6 +55,12 @@ def _sample(type_name: str):
 
 
 CLOCK_TOPIC = "/b/clock"
+READING_ARRAYS = (
+    "bogie_frame_lateral_accel",
+    "carbody_lateral_accel",
+    "damper_stroke",
+    "damper_stroke_rate",
+)
 
 
 def _fan_out(node, args):
@@ -84,18 +96,54 @@ def _start_paced(node, publisher, outgoing, args, finished, clock_publisher=None
         schedule = RealtimeSchedule(1.0 / args.rate_hz, time.monotonic())
         publisher.publish(outgoing)
         clock = clock_publisher.msg_type() if clock_publisher else None
+        step = node.loop_step if args.like_loop else (lambda _now: None)
+        lock = node.loop_lock if args.like_loop else contextlib.nullcontext()
         while schedule.steps < args.origin:
             schedule.sleep_until_due()
-            started = time.monotonic()
-            publisher.publish(outgoing)
-            if clock is not None:
-                clock_publisher.publish(clock)
+            with lock:  # (--like-loop) as rig_sim: step and publish under its loop lock
+                started = time.monotonic()
+                step(started)
+                publisher.publish(outgoing)
+                if clock is not None:
+                    clock_publisher.publish(clock)
             schedule.record(started, time.monotonic())
         print(schedule.summary(args.rate_hz), flush=True)
         finished.set_result(0)
 
     node.paced = threading.Thread(target=run, daemon=True)
     node.paced.start()
+
+
+def _like_loop(node, args, outgoing) -> None:
+    """(--like-loop) The origin's step and force callback doing rig_sim's work."""
+    from rig_common.resources import config_dir
+    from rig_loop.composition import build_rig, node_parameters
+
+    values = node_parameters(config_dir() / "rig.yaml", mode="realtime")["rig_sim"]
+    station = build_rig(values | {"control_period_s": 1.0 / args.rate_hz})
+    reading = station.reading
+    outgoing.bogie_frame_accel_locations = list(reading.bogie_frame_accel_locations)
+    outgoing.carbody_accel_locations = list(reading.carbody_accel_locations)
+    outgoing.damper_names = list(reading.damper_names)
+    outgoing.header.frame_id = "rig"
+    lock = threading.Lock()
+
+    def step(now: float) -> None:  # (loop lock held)
+        station.tick(now)
+        reading = station.reading
+        outgoing.step_index = reading.step_index
+        for name in READING_ARRAYS:
+            setattr(outgoing, name, ros.to_float_array(getattr(reading, name)))
+
+    def on_force(serialized: bytes) -> None:
+        fields = ros.damper_force_fields(serialized)
+        with lock:  # a force came: the station holds its force, no fail-safe
+            if fields is not None:
+                station.start_clock(time.monotonic())
+
+    node.loop_step, node.loop_lock = step, lock
+    station.start_clock(time.monotonic())
+    node.create_subscription(rig_msgs.DamperForce, args.in_topic, on_force, ros.LOOP_QOS, raw=True)
 
 
 def main() -> int:
@@ -109,6 +157,7 @@ def main() -> int:
     parser.add_argument("--priority", type=int, default=0, help="paced: SCHED_FIFO priority")
     parser.add_argument("--cpus", default="", help="pin the process (taskset list syntax)")
     parser.add_argument("--fan-out", action="store_true", help="the loop's six deliveries")
+    parser.add_argument("--like-loop", action="store_true", help="origin: rig_sim's work")
     args = parser.parse_args()
     ros.default_to_localhost()
     ros.init_ros()  # as the nodes: SIGTERM ends the spin between callbacks
@@ -139,7 +188,12 @@ def main() -> int:
                 return
         publisher.publish(outgoing)
 
-    node.create_subscription(getattr(rig_msgs, args.in_type), args.in_topic, relay, ros.LOOP_QOS)
+    if args.like_loop and args.origin:
+        _like_loop(node, args, outgoing)
+    else:
+        node.create_subscription(
+            getattr(rig_msgs, args.in_type), args.in_topic, relay, ros.LOOP_QOS
+        )
     clock_publisher = _fan_out(node, args)
     if args.origin and args.rate_hz:
         node.create_timer(
