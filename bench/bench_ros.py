@@ -11,7 +11,7 @@
    ``RIG_EXECUTOR=lane``) and, once, both on rclpy's SingleThreadedExecutor
    (``RIG_EXECUTOR=rclpy``) for comparison. Where the time goes: the marginal CPU per
    step of each process (rig_sim, damper_ctrl, current_driver) beside the relay that
-   stands in its place (issue 18, item 4), from each child's rusage.
+   stands in its place (issue 18, item 4), from each child's own rusage (wait4).
 2. Real time at 500 Hz and 1 kHz: deadline misses, step+publish p99 and period error
    (p50/p99/max) of rig_sim's own steps over ``--duration`` seconds, with the controller
    and driver up, beside two baselines run just before it with the same rate,
@@ -39,12 +39,12 @@ import argparse
 import contextlib
 import os
 import re
-import resource
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+from bench.child_cpu import reap_with_cpu, run_with_cpu
 from rig_common.resources import config_dir
 from rig_loop.composition import node_parameters
 from rig_ros.bringup import write_parameter_file
@@ -68,22 +68,10 @@ def _env(domain_id: int, executor: str = "lane") -> dict[str, str]:
     return env
 
 
-def _children_cpu_s() -> float:
-    """User + system CPU seconds of this process's reaped children so far."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
-
-
 def _reap(process: subprocess.Popen, cpu: dict[str, float], name: str, timeout_s=15.0) -> None:
-    """Wait for ``process`` (killed after ``timeout_s``) and add its CPU seconds to
-    ``cpu[name]`` (the RUSAGE_CHILDREN delta across reaping it alone)."""
-    before = _children_cpu_s()
-    try:
-        process.wait(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-    cpu[name] = cpu.get(name, 0.0) + _children_cpu_s() - before
+    """Wait for ``process`` (killed after ``timeout_s``) and add its own CPU seconds to
+    ``cpu[name]`` (bench/child_cpu.py)."""
+    cpu[name] = cpu.get(name, 0.0) + reap_with_cpu(process, timeout_s)
 
 
 RING = (  # (in type, in topic, out type, out topic) of each hop after the origin
@@ -114,24 +102,17 @@ def _relay_ring(
             subprocess.Popen([*relay, *hop, "--cpus", cpu_list], env=env, cwd=REPO)
             for hop, cpu_list in zip(RING, cpus[1:], strict=True)
         ]
-        before = _children_cpu_s()
-        origin = subprocess.run(
-            [*relay, "DamperForce", "/b/force", "RigSensors", "/b/sensors"]
-            + ["--cpus", cpus[0], *origin_args],
-            env=env,
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=timeout_s,
+        origin = [*relay, "DamperForce", "/b/force", "RigSensors", "/b/sensors"]
+        out, _code, cpu["rig_sim"] = run_with_cpu(
+            [*origin, "--cpus", cpus[0], *origin_args], timeout_s, env=env, cwd=REPO
         )
-        cpu["rig_sim"] = _children_cpu_s() - before
     finally:  # also after a timeout: no relay outlives its domain ID
         for process in relays:
             process.terminate()
         for name, process in zip(NODES[1:], relays, strict=True):
             _reap(process, cpu, name, timeout_s=10)
         release_domain_id(domain_id)
-    return origin.stdout + origin.stderr
+    return out
 
 
 def raw_floor(steps: int, executor: str = "lane", cpu=None) -> float:
@@ -176,15 +157,9 @@ def run_loop(overrides: dict, timeout_s: float, executor: str = "lane", cpu=None
         env = _env(domain_id, executor)
         peers = [subprocess.Popen([str(lib / n), *args], env=env) for n in NODES[1:]]
         try:
-            before = _children_cpu_s()
-            rig = subprocess.run(
-                [str(lib / "rig_sim"), *args],
-                env=env,
-                capture_output=True,
-                text=True,
-                timeout=timeout_s,
+            out, code, cpu["rig_sim"] = run_with_cpu(
+                [str(lib / "rig_sim"), *args], timeout_s, env=env
             )
-            cpu["rig_sim"] = _children_cpu_s() - before
         finally:
             for peer in peers:
                 peer.terminate()
@@ -192,17 +167,11 @@ def run_loop(overrides: dict, timeout_s: float, executor: str = "lane", cpu=None
                 _reap(peer, cpu, name)
             release_domain_id(domain_id)
     line = next(
-        (
-            ln
-            for ln in (rig.stdout + rig.stderr).splitlines()
-            if "lockstep:" in ln or "realtime:" in ln
-        ),
+        (ln for ln in out.splitlines() if "lockstep:" in ln or "realtime:" in ln),
         None,
     )
     if line is None:
-        raise RuntimeError(
-            f"rig_sim printed no timing line (exit {rig.returncode}): {rig.stderr[-2000:]}"
-        )
+        raise RuntimeError(f"rig_sim printed no timing line (exit {code}): {out[-2000:]}")
     return line.split("]: ", 1)[-1]
 
 
