@@ -159,6 +159,8 @@ def main() -> int:
     parser.add_argument("--fan-out", action="store_true", help="the loop's six deliveries")
     parser.add_argument("--like-loop", action="store_true", help="origin: rig_sim's work")
     args = parser.parse_args()
+    if args.like_loop and args.origin and not (args.rate_hz and args.fan_out):
+        parser.error("--like-loop (the origin's) needs --rate-hz and --fan-out")
     ros.default_to_localhost()
     ros.init_ros()  # as the nodes: SIGTERM ends the spin between callbacks
     ros.pin_process(args.cpus)
@@ -188,7 +190,7 @@ def main() -> int:
                 return
         publisher.publish(outgoing)
 
-    if args.like_loop and args.origin:
+    if args.like_loop and args.origin:  # (the relays take it as the ring's option, unused)
         _like_loop(node, args, outgoing)
     else:
         node.create_subscription(
