@@ -421,18 +421,16 @@ def measure(
         ),
         _cpu_per_step_row(steps, short, our_cpu, floor_cpu, our_short, floor_short),
     ]
-    with tempfile.TemporaryDirectory() as ours_dir, tempfile.TemporaryDirectory() as ring_dir:
-        with probing_hops(Path(ring_dir)):
-            raw_floor(steps)
-        with probing_hops(Path(ours_dir)):
-            _lockstep_rate(steps, "lane")
-        rows += hop_rows("ROS lock-step", Path(ours_dir), Path(ring_dir))
+    rows += _probed_hop_rows(
+        "ROS lock-step", lambda: raw_floor(steps), lambda: _lockstep_rate(steps, "lane")
+    )
     if realtime:
         for rate_hz, rig_overrides, (priority, cpus), how, target in realtime_configurations():
             floor_line = pacing_floor(rate_hz, duration_s, priority, cpus[0])
             ring_line = raw_realtime_floor(rate_hz, duration_s, priority, cpus)
+            judged = target and rate_hz == 1000  # the default at 1 kHz: where the gap is judged
             variant_rings = {}
-            if target and rate_hz == 1000:  # the default at 1 kHz: where the gap is judged
+            if judged:
                 variant_rings = {
                     variant: raw_realtime_floor(rate_hz, duration_s, priority, cpus, variant)
                     for variant in RING_VARIANTS
@@ -447,7 +445,7 @@ def measure(
             rows += _realtime_rows(
                 rate_hz, how, duration_s, line, ring_line, floor_line, target, variant_rings
             )
-            if target and rate_hz == 1000:
+            if judged:
                 rows += _realtime_hop_rows(rate_hz, duration_s / 3, rig_overrides, priority, cpus)
     return rows
 
@@ -467,12 +465,20 @@ def _realtime_loop(rate_hz: int, duration_s: float, rig_overrides: dict, cpus) -
 
 def _realtime_hop_rows(rate_hz, duration_s, rig_overrides, priority, cpus) -> list:
     """The hop rows of a real-time configuration: one probed ring and loop run each."""
+    return _probed_hop_rows(
+        f"ROS real time {rate_hz} Hz, default, {duration_s:.0f} s",
+        lambda: raw_realtime_floor(rate_hz, duration_s, priority, cpus),
+        lambda: _realtime_loop(rate_hz, duration_s, rig_overrides, cpus),
+    )
+
+
+def _probed_hop_rows(label: str, run_ring, run_ours) -> list:
+    """:func:`hop_rows` of one probed ring run and one probed loop run (in that order)."""
     with tempfile.TemporaryDirectory() as ours_dir, tempfile.TemporaryDirectory() as ring_dir:
         with probing_hops(Path(ring_dir)):
-            raw_realtime_floor(rate_hz, duration_s, priority, cpus)
+            run_ring()
         with probing_hops(Path(ours_dir)):
-            _realtime_loop(rate_hz, duration_s, rig_overrides, cpus)
-        label = f"ROS real time {rate_hz} Hz, default, {duration_s:.0f} s"
+            run_ours()
         return hop_rows(label, Path(ours_dir), Path(ring_dir))
 
 

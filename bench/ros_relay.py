@@ -55,12 +55,6 @@ def _sample(type_name: str):
 
 
 CLOCK_TOPIC = "/b/clock"
-READING_ARRAYS = (
-    "bogie_frame_lateral_accel",
-    "carbody_lateral_accel",
-    "damper_stroke",
-    "damper_stroke_rate",
-)
 
 
 def _fan_out(node, args):
@@ -114,26 +108,23 @@ def _start_paced(node, publisher, outgoing, args, finished, clock_publisher=None
     node.paced.start()
 
 
-def _like_loop(node, args, outgoing) -> None:
-    """(--like-loop) The origin's step and force callback doing rig_sim's work."""
+def _like_loop(node, args):
+    """(--like-loop) The origin's step and force callback doing rig_sim's work; returns
+    the sensors message it sends, filled as rig_sim fills its own."""
     from rig_common.resources import config_dir
     from rig_loop.composition import build_rig, node_parameters
+    from rig_sim.node import fill_sensors, sensors_message, step_stamp
 
     values = node_parameters(config_dir() / "rig.yaml", mode="realtime")["rig_sim"]
     station = build_rig(values | {"control_period_s": 1.0 / args.rate_hz})
-    reading = station.reading
-    outgoing.bogie_frame_accel_locations = list(reading.bogie_frame_accel_locations)
-    outgoing.carbody_accel_locations = list(reading.carbody_accel_locations)
-    outgoing.damper_names = list(reading.damper_names)
-    outgoing.header.frame_id = "rig"
+    outgoing = sensors_message(station.reading)
     lock = threading.Lock()
 
     def step(now: float) -> None:  # (loop lock held)
         station.tick(now)
         reading = station.reading
-        outgoing.step_index = reading.step_index
-        for name in READING_ARRAYS:
-            setattr(outgoing, name, ros.to_float_array(getattr(reading, name)))
+        stamp = step_stamp(reading.step_index, station.simulator.control_period_s)
+        fill_sensors(outgoing, reading, station.run_id, stamp)
 
     def on_force(serialized: bytes) -> None:
         fields = ros.damper_force_fields(serialized)
@@ -144,6 +135,7 @@ def _like_loop(node, args, outgoing) -> None:
     node.loop_step, node.loop_lock = step, lock
     station.start_clock(time.monotonic())
     node.create_subscription(rig_msgs.DamperForce, args.in_topic, on_force, ros.LOOP_QOS, raw=True)
+    return outgoing
 
 
 def main() -> int:
@@ -191,7 +183,7 @@ def main() -> int:
         publisher.publish(outgoing)
 
     if args.like_loop and args.origin:  # (the relays take it as the ring's option, unused)
-        _like_loop(node, args, outgoing)
+        outgoing = _like_loop(node, args)
     else:
         node.create_subscription(
             getattr(rig_msgs, args.in_type), args.in_topic, relay, ros.LOOP_QOS

@@ -347,19 +347,14 @@ class RigSimNode(Node):
             self.finished.set_result(0)
 
     def _new_messages(self) -> tuple[RigSensors, RigState]:
-        reading = self.station.reading
-        sensors = RigSensors(
-            bogie_frame_accel_locations=list(reading.bogie_frame_accel_locations),
-            carbody_accel_locations=list(reading.carbody_accel_locations),
-            damper_names=list(reading.damper_names),
-        )
+        sensors = sensors_message(self.station.reading)
         sim = self.station.simulator
         state = RigState(
             dof_names=list(sim.dof_names),
             wheelset_names=list(sim.wheelset_names),
             damper_names=list(sim.damper_names),
         )
-        sensors.header.frame_id = state.header.frame_id = "rig"
+        state.header.frame_id = FRAME_ID
         return sensors, state
 
     def _publish_step(self) -> None:
@@ -368,16 +363,9 @@ class RigSimNode(Node):
         k = reading.step_index
         if k == 0:
             self.first_step_wall = time.monotonic()
-        stamp = _stamp(k, self.period_s)
+        stamp = step_stamp(k, self.period_s)
         sensors = self._sensors_msg
-        sensors.header.stamp.sec, sensors.header.stamp.nanosec = stamp
-        sensors.run_id = self.station.run_id
-        sensors.step_index = k
-        sensors.roller_speed = reading.roller_speed_mps
-        sensors.bogie_frame_lateral_accel = ros.to_float_array(reading.bogie_frame_lateral_accel)
-        sensors.carbody_lateral_accel = ros.to_float_array(reading.carbody_lateral_accel)
-        sensors.damper_stroke = ros.to_float_array(reading.damper_stroke)
-        sensors.damper_stroke_rate = ros.to_float_array(reading.damper_stroke_rate)
+        fill_sensors(sensors, reading, self.station.run_id, stamp)
         self.sensors_pub.publish(sensors)
         every = self.values["clock_publish_every"]
         if k % every == 0:
@@ -548,7 +536,34 @@ def realtime_scheduling(priority: int) -> str:
     return f"SCHED_FIFO {priority}"
 
 
-def _stamp(step_index: int, period_s: float) -> tuple[int, int]:
+FRAME_ID = "rig"
+
+
+def sensors_message(reading) -> RigSensors:
+    """The RigSensors rig_sim fills every step, with the run's fixed layout (names) set."""
+    sensors = RigSensors(
+        bogie_frame_accel_locations=list(reading.bogie_frame_accel_locations),
+        carbody_accel_locations=list(reading.carbody_accel_locations),
+        damper_names=list(reading.damper_names),
+    )
+    sensors.header.frame_id = FRAME_ID
+    return sensors
+
+
+def fill_sensors(sensors: RigSensors, reading, run_id: int, stamp: tuple[int, int]) -> None:
+    """A step's values into ``sensors`` (from :func:`sensors_message`); ``stamp`` (sec,
+    nanosec) of its simulation time."""
+    sensors.header.stamp.sec, sensors.header.stamp.nanosec = stamp
+    sensors.run_id = run_id
+    sensors.step_index = reading.step_index
+    sensors.roller_speed = reading.roller_speed_mps
+    sensors.bogie_frame_lateral_accel = ros.to_float_array(reading.bogie_frame_lateral_accel)
+    sensors.carbody_lateral_accel = ros.to_float_array(reading.carbody_lateral_accel)
+    sensors.damper_stroke = ros.to_float_array(reading.damper_stroke)
+    sensors.damper_stroke_rate = ros.to_float_array(reading.damper_stroke_rate)
+
+
+def step_stamp(step_index: int, period_s: float) -> tuple[int, int]:
     """Simulation time k·period as (sec, nanosec), exact in integer nanoseconds."""
     nanoseconds = step_index * round(period_s * 1e9)
     return nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000
