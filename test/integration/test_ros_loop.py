@@ -256,22 +256,24 @@ def test_controller_death_drives_current_to_zero_and_driver_death_triggers_fail_
         # (/rig/state is only published once rig_sim sees the watcher matched: wait for it)
         watcher.spin_until(lambda: watcher.states, 30, "a /rig/state message")
         loop.kill("current_driver")
-        step_at_kill = max(watcher.states)
+        # Waits on the report itself: the controller's death already left an ERROR status,
+        # and a fixed count of steps can end before the next 1 Hz report under load.
         watcher.spin_until(
-            lambda: (
-                (s := watcher.latest_status("rig_sim: loop")) is not None and s.level == b"\x02"
-            ),
+            lambda: watcher.status_value("rig_sim: loop", "fail_safe_active") == "True",
             30,
-            "rig_sim ERROR diagnostic",
+            "rig_sim's fail-safe on /diagnostics",
         )
+        status = watcher.latest_status("rig_sim: loop")
+        assert status.level == b"\x02" and "current_driver silent" in status.message, status
+        step_at_report = max(watcher.states)
         watcher.spin_until(
-            lambda: max(watcher.states) > step_at_kill + 500,
+            lambda: max(watcher.states) > step_at_report + 500,
             30,
             "rig_sim stepping on",
             progress=True,
         )
         status = watcher.latest_status("rig_sim: loop")
-        assert Watcher.values(status)["fail_safe_active"] == "True"
+        assert Watcher.values(status)["fail_safe_active"] == "True"  # the driver stays dead
         force = np.array(watcher.states[max(watcher.states)].damper_force)
         assert np.all(np.isfinite(force))
 
